@@ -1,0 +1,26 @@
+"""DDPG's losses and the soft target update, as pure functions."""
+
+from __future__ import annotations
+
+import torch
+
+
+def critic_target(reward: torch.Tensor, terminal: torch.Tensor, next_q: torch.Tensor,
+                  gamma: float) -> torch.Tensor:
+    """y = r + gamma (1 - terminal) Q'(s', mu'(s')). A time-limit end is not terminal."""
+    return reward + gamma * (1.0 - terminal) * next_q
+
+
+def critic_loss(q: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+    return torch.mean((q - y) ** 2)
+
+
+def actor_loss(q_of_policy: torch.Tensor) -> torch.Tensor:
+    """Ascend Q(s, mu(s)): minimise its negative mean."""
+    return -q_of_policy.mean()
+
+
+@torch.no_grad()
+def soft_update(target: list[torch.Tensor], source: list[torch.Tensor], tau: float) -> None:
+    """theta' <- tau theta + (1 - tau) theta' for every pair of tensors."""
+    torch._foreach_lerp_(target, source, tau)

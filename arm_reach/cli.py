@@ -1,0 +1,155 @@
+"""The `arm-reach` command line. Library code reports through callbacks; progress is drawn here."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import os
+import sys
+from pathlib import Path
+
+EXIT_BAD_INPUT = 2
+
+
+def _fmt(x) -> str:
+    try:
+        return f"{float(x):.2f}"
+    except (TypeError, ValueError):
+        return "-"
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from arm_reach.config import load_config
+    from arm_reach.env.layout import set_size
+    from arm_reach.training.run import load_run_config, story_order, train
+
+    if args.resume:
+        if args.config or args.set or args.seed is not None:
+            raise ValueError("--resume takes the run's own config.yaml; drop CONFIG, --seed, --set")
+        run_dir = Path(args.resume)
+        config = load_run_config(run_dir)
+    else:
+        overrides = list(args.set or [])
+        if args.seed is not None:
+            overrides.append(f"seed={args.seed}")
+        config = load_config(args.config or "paper", overrides)
+        run_dir = Path(args.out) if args.out else _default_out(config)
+    n_stories = len(story_order(config, set_size(config.layout.train)))
+    bar = tqdm(total=n_stories, unit="story", dynamic_ncols=True, disable=args.quiet)
+
+    def on_episode(r: dict) -> None:
+        bar.set_postfix_str(f"ep {r['episode']} size {r['target_size']:.3f} "
+                            f"{r['phase']} steps {r['cum_steps']}", refresh=False)
+        if r["episode"] % 10 == 0:
+            bar.refresh()
+
+    def on_story(r: dict) -> None:
+        bar.update(1)
+        bar.write(f"story {r['story']}: {r['episodes']} episodes, {r['steps']} steps, "
+                  f"solved {bool(r['solved'])}, train {_fmt(r['train_success'])}, "
+                  f"test {_fmt(r['test_success'])}")
+
+    if args.resume:
+        from arm_reach.io import read_csv
+        done = len(read_csv(run_dir / "stories.csv")) if (run_dir / "stories.csv").is_file() else 0
+        bar.update(min(done, n_stories))
+    train(config, run_dir, resume=bool(args.resume), on_episode=on_episode, on_story=on_story)
+    bar.close()
+    print(f"run written to {run_dir}")
+    print(json.dumps(json.loads((run_dir / "metrics.json").read_text()), indent=2))
+    return 0
+
+
+def _default_out(config) -> Path:
+    arm = Path(config.env.arm).stem
+    return Path("runs") / f"{arm}_{config.curriculum.condition}_seed{config.seed}"
+
+
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    from arm_reach.training.evaluate import evaluate_agent
+    result = evaluate_agent(args.agent, out=args.out)
+    print(result["table"])
+    print(f"written to {result['path']}")
+    return 0
+
+
+def cmd_layout(args: argparse.Namespace) -> int:
+    from arm_reach.config import load_config
+    from arm_reach.env import load_physics, target_layout
+    from arm_reach.plots import plot_targets
+
+    config = load_config(args.config or "paper", args.set or [])
+    physics = load_physics(config.env.arm)
+    train, test = target_layout(physics, config.layout)
+    print(f"arm {config.env.arm}: reach {physics.reach:.3f} m, {len(train)} training and "
+          f"{len(test)} test targets")
+    if args.out:
+        plot_targets(train, test, physics.reach, physics.base_position(), Path(args.out),
+                     title=f"{Path(config.env.arm).stem}: targets")
+        print(f"figure written to {args.out}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="arm-reach",
+        description="Task simplification for DDPG (Kerzel et al., IJCNN 2018) on MuJoCo arms.")
+    p.add_argument("-v", "--verbose", action="store_true", help="log at INFO level")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    t = sub.add_parser("train", help="train one run (stories of Algorithm 1) into a run directory",
+                       description="Train one run. CONFIG is a YAML file or a packaged config "
+                       "name (paper, baseline, paper-deep, quick, smoke); default: paper.")
+    t.add_argument("config", nargs="?", help="YAML config or packaged name (default: paper)")
+    t.add_argument("--out", help="run directory (default: runs/ARM_CONDITION_seedN)")
+    t.add_argument("--seed", type=int, help="the run's seed (overrides the config)")
+    t.add_argument("--set", action="append", metavar="KEY.SUB=VALUE",
+                   help="override a config value, e.g. --set agent.hidden=[400,400] (repeatable)")
+    t.add_argument("--resume", metavar="RUN_DIR",
+                   help="continue a killed run from its last story checkpoint")
+    t.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    t.set_defaults(func=cmd_train)
+
+    e = sub.add_parser("evaluate", help="success table of a trained agent on train/test targets",
+                       description="Evaluate a run directory, an agent file, or a shipped "
+                       "agent's name, noise-free at the minimum target size.")
+    e.add_argument("agent", metavar="RUN_DIR_OR_AGENT")
+    e.add_argument("--out", help="JSON file to write (default: beside the agent)")
+    e.set_defaults(func=cmd_evaluate)
+
+    g = sub.add_parser("layout", help="count and draw the training and test targets (Figure 2)")
+    g.add_argument("config", nargs="?", help="YAML config or packaged name (default: paper)")
+    g.add_argument("--set", action="append", metavar="KEY.SUB=VALUE", help="override a value")
+    g.add_argument("--out", help="PNG to draw, e.g. docs/figures/targets_2dof.png")
+    g.set_defaults(func=cmd_layout)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    # set before MuJoCo loads: only rendering needs OpenGL; a user's own MUJOCO_GL is kept
+    os.environ.setdefault("MUJOCO_GL", "egl" if args.command == "video" else "disable")
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
+                        format="%(levelname)s %(name)s: %(message)s")
+    from arm_reach.agents import NonFiniteLossError
+    from arm_reach.config import ConfigError
+    from arm_reach.training.run import RunExistsError
+    try:
+        return args.func(args)
+    except (ConfigError, FileNotFoundError, RunExistsError, ValueError) as e:
+        print(f"arm-reach {args.command}: error: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except NonFiniteLossError as e:
+        print(f"arm-reach {args.command}: training stopped: {e}; the last good checkpoint "
+              "is kept", file=sys.stderr)
+        return 3
+    except KeyboardInterrupt:
+        print("interrupted; resume with --resume RUN_DIR", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,293 @@
+"""Configuration: YAML -> frozen dataclasses, checked before any work is done.
+
+Every number of `../shared/SPEC.md` is a default here. A YAML file may name a `base:` file
+(relative to itself, or a packaged config name) whose values it overrides, so configs compose
+rather than copy. Unknown keys, wrong types and out-of-range values raise `ConfigError`
+naming the dotted key and what is allowed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+
+from arm_reach.resources import data_dir
+
+
+class ConfigError(ValueError):
+    """A configuration that cannot be run; the message names the dotted key."""
+
+
+def _f(default: Any, help: str, lo: float | None = None, hi: float | None = None,
+       lo_open: bool = False) -> Any:
+    """A dataclass field with its help text and allowed range (checked by `_check`)."""
+    meta = {"help": help, "lo": lo, "hi": hi, "lo_open": lo_open}
+    if isinstance(default, (list, tuple)):
+        return field(default_factory=lambda: tuple(default), metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    arm: str = _f("arm_2dof", "arm name in assets/ or a path to an MJCF file")
+    max_steps: int = _f(800, "steps before an episode is truncated (time limit)", lo=1)
+    success_reward: float = _f(10.0, "reward on reaching the target (terminal)")
+    step_penalty: float = _f(0.001, "cost of every other step (reward -step_penalty)", lo=0)
+    action_deg: float = _f(1.0, "servo set-point change per step at |action| = 1, degrees",
+                           lo=0, lo_open=True)
+
+
+@dataclass(frozen=True)
+class TargetSetConfig:
+    radii: tuple[float, ...] = _f((0.35, 0.5, 0.65, 0.8), "ring radii as fractions of reach",
+                                  lo=0, hi=1, lo_open=True)
+    azimuths: int = _f(18, "targets per ring, evenly spaced in azimuth", lo=1)
+    azimuth_offset_deg: float = _f(0.0, "azimuth of the first target of each ring, degrees")
+    elevations_deg: tuple[float, ...] = _f((0.0,), "elevations of the rings (0: the arm's plane)",
+                                           lo=-90, hi=90)
+
+
+def _test_set() -> TargetSetConfig:
+    return TargetSetConfig(radii=(0.425, 0.575, 0.725), azimuths=8, azimuth_offset_deg=10.0)
+
+
+@dataclass(frozen=True)
+class LayoutConfig:
+    train: TargetSetConfig = field(default_factory=TargetSetConfig,
+                                   metadata={"help": "training targets (one story each)"})
+    test: TargetSetConfig = field(default_factory=_test_set,
+                                  metadata={"help": "test targets, never trained on"})
+
+
+@dataclass(frozen=True)
+class CurriculumConfig:
+    condition: Literal["simplification", "baseline"] = _f(
+        "simplification", "baseline keeps the target at s_min; simplification adapts it")
+    episode_threshold: int = _f(20, "E_thr: episodes at s_min before the size adapts", lo=0)
+    performance_threshold: float = _f(0.9, "P_thr: MAS above which the target shrinks", lo=0, hi=1)
+    window: int = _f(20, "episodes in the moving average of success (MAS)", lo=1)
+    s_min: float = _f(0.01, "minimum (true) target radius, metres", lo=0, lo_open=True)
+    s_max: float = _f(0.04, "maximum target radius, metres", lo=0, lo_open=True)
+    delta_plus: float = _f(0.004, "growth per episode while failing, metres", lo=0)
+    delta_minus: float = _f(0.002, "shrink per episode while succeeding, metres", lo=0)
+
+
+@dataclass(frozen=True)
+class StoryConfig:
+    count: int | None = _f(None, "stories to run (first N of the shuffled training targets); "
+                           "null: all", lo=1)
+    reliable_successes: int = _f(20, "successes at s_min that start the fine-tune phase", lo=1)
+    fine_tune_episodes: int = _f(50, "episodes at s_min after that, then the story ends", lo=0)
+    max_episodes: int = _f(1500, "a story still running after this many episodes ends unsolved",
+                           lo=1)
+
+
+@dataclass(frozen=True)
+class MemoryConfig:
+    capacity: int = _f(1_000_000, "transitions held by each of the main and local memory", lo=1)
+
+
+@dataclass(frozen=True)
+class AgentConfig:
+    hidden: tuple[int, ...] = _f((400,), "hidden layer widths of actor and critic", lo=1)
+    actor_lr: float = _f(1e-4, "Adam learning rate of the actor", lo=0, lo_open=True)
+    critic_lr: float = _f(2e-4, "Adam learning rate of the critic", lo=0, lo_open=True)
+    gamma: float = _f(0.99, "discount factor", lo=0, hi=1)
+    tau: float = _f(0.001, "soft target update rate", lo=0, hi=1)
+    batch_size: int = _f(64, "mini-batch size; updates start once the local memory holds one",
+                         lo=1)
+    sigma_start: float = _f(0.3, "exploration noise half-width at the first episode", lo=0)
+    sigma_end: float = _f(0.05, "exploration noise half-width after sigma_episodes", lo=0)
+    sigma_episodes: int = _f(300, "episodes of the run over which sigma falls linearly", lo=1)
+    device: str = _f("cpu", "torch device: cpu or cuda")
+
+
+@dataclass(frozen=True)
+class EvaluationConfig:
+    every: int = _f(1, "evaluate after every N stories (and after the last); 0: never", lo=0)
+    seed: int = _f(12345, "seed of the fixed start poses used by every evaluation")
+    train: bool = _f(True, "evaluate on all training targets")
+    test: bool = _f(True, "evaluate on all test targets")
+
+
+@dataclass(frozen=True)
+class Config:
+    seed: int = _f(0, "seed of the run: story order, start poses, noise, weights, sampling")
+    torch_threads: int = _f(1, "torch intra-op threads (1 lets runs share cores)", lo=1)
+    env: EnvConfig = field(default_factory=EnvConfig, metadata={"help": "arm and task"})
+    layout: LayoutConfig = field(default_factory=LayoutConfig, metadata={"help": "targets"})
+    curriculum: CurriculumConfig = field(default_factory=CurriculumConfig,
+                                         metadata={"help": "target size controller"})
+    story: StoryConfig = field(default_factory=StoryConfig, metadata={"help": "stories"})
+    memory: MemoryConfig = field(default_factory=MemoryConfig, metadata={"help": "memories"})
+    agent: AgentConfig = field(default_factory=AgentConfig, metadata={"help": "DDPG"})
+    evaluation: EvaluationConfig = field(default_factory=EvaluationConfig,
+                                         metadata={"help": "evaluation after stories"})
+
+    def __post_init__(self) -> None:
+        c = self.curriculum
+        if c.s_max < c.s_min:
+            raise ConfigError(f"curriculum.s_max: must be >= curriculum.s_min ({c.s_min}), "
+                              f"got {c.s_max}")
+        a = self.agent
+        if a.device != "cpu" and not a.device.startswith("cuda"):
+            raise ConfigError(f"agent.device: allowed are 'cpu', 'cuda' or 'cuda:N', "
+                              f"got {a.device!r}")
+
+
+# --- conversion -------------------------------------------------------------------------------
+
+def _type_name(tp: Any) -> str:
+    origin = typing.get_origin(tp)
+    if origin is Literal:
+        return " | ".join(repr(a) for a in typing.get_args(tp))
+    if origin in (typing.Union, types.UnionType):
+        return " or ".join(_type_name(a) for a in typing.get_args(tp))
+    if origin is tuple:
+        return f"list of {_type_name(typing.get_args(tp)[0])}"
+    return {type(None): "null"}.get(tp, getattr(tp, "__name__", str(tp)))
+
+
+def _convert(tp: Any, value: Any, key: str) -> Any:
+    origin = typing.get_origin(tp)
+    if dataclasses.is_dataclass(tp):
+        if not isinstance(value, dict):
+            raise ConfigError(f"{key}: expected a mapping, got {value!r}")
+        return _build(tp, value, key + ".")
+    if origin is Literal:
+        if value not in typing.get_args(tp):
+            raise ConfigError(f"{key}: allowed are {_type_name(tp)}, got {value!r}")
+        return value
+    if origin in (typing.Union, types.UnionType):
+        args = typing.get_args(tp)
+        if value is None and type(None) in args:
+            return None
+        return _convert(next(a for a in args if a is not type(None)), value, key)
+    if origin is tuple:
+        if not isinstance(value, (list, tuple)) or not value:
+            raise ConfigError(f"{key}: expected a non-empty {_type_name(tp)}, got {value!r}")
+        inner = typing.get_args(tp)[0]
+        return tuple(_convert(inner, v, f"{key}[{i}]") for i, v in enumerate(value))
+    if tp is float and isinstance(value, (int, float)) and not isinstance(value, bool):
+        return float(value)
+    if tp in (int, str, bool) and type(value) is tp:
+        return value
+    raise ConfigError(f"{key}: expected {_type_name(tp)}, got {value!r}")
+
+
+def _check(f: dataclasses.Field, value: Any, key: str) -> None:
+    lo, hi, lo_open = f.metadata.get("lo"), f.metadata.get("hi"), f.metadata.get("lo_open")
+    for v in value if isinstance(value, tuple) else (value,):
+        if v is None or isinstance(v, (str, bool)):
+            continue
+        if (lo is not None and (v < lo or (lo_open and v == lo))) or (hi is not None and v > hi):
+            lo_s = "" if lo is None else f"{'>' if lo_open else '>='} {lo}"
+            hi_s = "" if hi is None else f"<= {hi}"
+            allowed = " and ".join(s for s in (lo_s, hi_s) if s)
+            raise ConfigError(f"{key}: must be {allowed}, got {v!r}")
+
+
+def _build(cls: type, data: dict, prefix: str = "") -> Any:
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = sorted(set(data) - set(fields))
+    if unknown:
+        raise ConfigError(f"{prefix}{unknown[0]}: unknown key; allowed under "
+                          f"{prefix.rstrip('.') or 'the top level'} are {sorted(fields)}")
+    kwargs = {}
+    for name, value in data.items():
+        key = prefix + name
+        kwargs[name] = _convert(hints[name], value, key)
+        _check(fields[name], kwargs[name], key)
+    return cls(**kwargs)
+
+
+def _merge(base: dict, over: dict) -> dict:
+    out = dict(base)
+    for k, v in over.items():
+        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
+def resolve_config_path(name: str | Path) -> Path:
+    """A path to a YAML file, or the name of a packaged config ("paper", "smoke")."""
+    path = Path(name)
+    if path.is_file():
+        return path
+    packaged = data_dir("configs") / f"{Path(name).stem}.yaml"
+    if path.suffix in ("", ".yaml") and packaged.is_file() and len(path.parts) == 1:
+        return packaged
+    names = sorted(p.stem for p in data_dir("configs").glob("*.yaml"))
+    raise ConfigError(f"config {str(name)!r}: no such file; packaged configs are {names}")
+
+
+def _load_yaml(path: Path, seen: tuple[Path, ...] = ()) -> dict:
+    path = path.resolve()
+    if path in seen:
+        raise ConfigError(f"base: {path} includes itself")
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as e:
+        raise ConfigError(f"{path}: not valid YAML: {e}") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: the top level must be a mapping")
+    base = data.pop("base", None)
+    if base is None:
+        return data
+    base_path = path.parent / base
+    if not base_path.is_file():
+        base_path = resolve_config_path(base)
+    return _merge(_load_yaml(base_path, seen + (path,)), data)
+
+
+def parse_override(text: str) -> dict:
+    """`agent.hidden=[400,400]` -> {"agent": {"hidden": [400, 400]}} (the value read as YAML)."""
+    key, sep, raw = text.partition("=")
+    if not sep or not key:
+        raise ConfigError(f"--set {text!r}: expected key.sub=value")
+    value = yaml.safe_load(raw) if raw.strip() else None
+    out: dict = {}
+    node = out
+    parts = key.strip().split(".")
+    for p in parts[:-1]:
+        node = node.setdefault(p, {})
+    node[parts[-1]] = value
+    return out
+
+
+def load_config(source: str | Path | dict | None = None, overrides: list[str] = ()) -> Config:
+    """Build a checked `Config` from a YAML path / packaged name / dict, then `--set` overrides."""
+    if source is None:
+        data: dict = {}
+    elif isinstance(source, dict):
+        data = dict(source)
+    else:
+        data = _load_yaml(resolve_config_path(source))
+    for text in overrides:
+        data = _merge(data, parse_override(text))
+    return from_dict(data)
+
+
+def from_dict(data: dict) -> Config:
+    return _build(Config, data)
+
+
+def to_dict(config: Any) -> dict:
+    """A plain, YAML-ready dict (tuples become lists)."""
+    def plain(v: Any) -> Any:
+        if isinstance(v, tuple):
+            return [plain(x) for x in v]
+        if isinstance(v, dict):
+            return {k: plain(x) for k, x in v.items()}
+        return v
+    return plain(dataclasses.asdict(config))
+
+
+def dump_config(config: Config) -> str:
+    return yaml.safe_dump(to_dict(config), sort_keys=False)

@@ -1,0 +1,47 @@
+"""The arm and its task: MJCF physics, the dm_control task and environment, target layouts."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "disable")  # physics needs no OpenGL; rendering opts in
+
+import numpy as np
+
+from arm_reach.config import EnvConfig, LayoutConfig
+from arm_reach.env.layout import target_set
+from arm_reach.env.physics import ArmPhysics
+from arm_reach.env.task import ReachEnvironment, ReachTask, target_features
+from arm_reach.resources import resolve_arm
+
+CONTROL_TIMESTEP = 0.01  # seconds per agent step (SPEC section 2)
+
+__all__ = ["ArmPhysics", "ReachEnvironment", "ReachTask", "load_physics", "make_env",
+           "target_features", "target_layout"]
+
+
+def load_physics(arm: str | Path) -> ArmPhysics:
+    """An arm name in assets/ or a path to an MJCF file -> its `ArmPhysics`."""
+    return ArmPhysics.from_xml_path(str(resolve_arm(arm)))
+
+
+def make_env(arm: str | Path = "arm_2dof", seed: int | None = 0,
+             config: EnvConfig | None = None) -> ReachEnvironment:
+    """A dm_control environment for `arm`; set `env.task.target_position` / `target_size`,
+    then `reset()`. The episode is truncated after `config.max_steps` steps (discount 1)."""
+    config = config or EnvConfig(arm=str(arm))
+    physics = load_physics(arm)
+    n_sub = round(CONTROL_TIMESTEP / physics.timestep())
+    task = ReachTask(config, random=np.random.RandomState(seed))
+    env = ReachEnvironment(physics, task, n_sub_steps=n_sub,
+                           time_limit=config.max_steps * physics.timestep() * n_sub)
+    # dm_control divides the time limit back by the control period; pin it to an exact count.
+    env._step_limit = config.max_steps
+    return env
+
+
+def target_layout(physics: ArmPhysics, layout: LayoutConfig) -> tuple[np.ndarray, np.ndarray]:
+    """(train, test) target positions for this arm: the layout scaled by its reach."""
+    reach, base = physics.reach, physics.base_position()
+    return target_set(layout.train, reach, base), target_set(layout.test, reach, base)

@@ -1,0 +1,90 @@
+"""The reaching task: dm_control hooks only; it never steps the simulation."""
+
+from __future__ import annotations
+
+import collections
+
+import dm_env
+import numpy as np
+from dm_control.rl import control
+from dm_control.suite import base
+from dm_env import specs
+
+from arm_reach.config import EnvConfig
+from arm_reach.env.physics import ArmPhysics
+
+
+def target_features(offset: np.ndarray, reach: float, frame: str) -> np.ndarray:
+    """Target relative to the base: polar [sin, cos, r/R] or spherical
+    [sin az, cos az, sin el, cos el, r/R] (SPEC section 2). `offset` may be (..., 3)."""
+    x, y, z = offset[..., 0], offset[..., 1], offset[..., 2]
+    rho = np.hypot(x, y)
+    az = np.arctan2(y, x)
+    if frame == "polar":
+        return np.stack([np.sin(az), np.cos(az), rho / reach], axis=-1)
+    el = np.arctan2(z, rho)
+    r = np.sqrt(rho**2 + z**2)
+    return np.stack([np.sin(az), np.cos(az), np.sin(el), np.cos(el), r / reach], axis=-1)
+
+
+class ReachTask(base.Task):
+    """Reach a target whose position and radius are plain attributes applied at `reset()`.
+
+    An action in [-1, 1]^n moves each servo set-point by `action * action_deg` degrees,
+    clipped to the joint's range. Reaching (distance <= the radius the model holds) gives
+    `success_reward` and ends the episode with discount 0; every other step costs
+    `step_penalty`.
+    """
+
+    def __init__(self, config: EnvConfig = EnvConfig(), random=None):
+        super().__init__(random=random)
+        self.config = config
+        self.target_position = np.zeros(3)
+        self.target_size = 0.01
+        self._scale = np.deg2rad(config.action_deg)
+
+    def reseed(self, seed: int) -> None:
+        """Replace the random stream of start poses (used by evaluation)."""
+        self._random = np.random.RandomState(seed)
+
+    def action_spec(self, physics: ArmPhysics) -> specs.BoundedArray:
+        n = physics.n_joints
+        return specs.BoundedArray((n,), np.float64, -np.ones(n), np.ones(n), name="action")
+
+    def initialize_episode(self, physics: ArmPhysics) -> None:
+        physics.set_target(np.asarray(self.target_position, float), float(self.target_size))
+        ranges = physics.joint_ranges()
+        while True:
+            physics.set_pose(self.random.uniform(ranges[:, 0], ranges[:, 1]))
+            if not physics.reached():
+                break
+        super().initialize_episode(physics)
+
+    def before_step(self, action, physics: ArmPhysics) -> None:
+        a = np.clip(np.asarray(action, float), -1.0, 1.0)
+        lo, hi = physics.servo_bounds
+        physics.data.ctrl[:] = np.clip(physics.data.ctrl + a * self._scale, lo, hi)
+
+    def get_observation(self, physics: ArmPhysics) -> collections.OrderedDict:
+        q = physics.joint_angles()
+        offset = physics.target_position() - physics.base_position()
+        obs = np.concatenate([np.stack([np.sin(q), np.cos(q)], axis=-1).ravel(),
+                              target_features(offset, physics.reach, physics.target_frame)])
+        return collections.OrderedDict(observation=obs)
+
+    def get_reward(self, physics: ArmPhysics) -> float:
+        return self.config.success_reward if physics.reached() else -self.config.step_penalty
+
+    def get_termination(self, physics: ArmPhysics) -> float | None:
+        return 0.0 if physics.reached() else None
+
+
+class ReachEnvironment(control.Environment):
+    """`control.Environment` whose time limit never hides a reach: a success on the last
+    step is still terminal (discount 0); a plain time-limit end keeps discount 1."""
+
+    def step(self, action) -> dm_env.TimeStep:
+        ts = super().step(action)
+        if ts.last() and ts.discount == 1.0 and self.physics.reached():
+            ts = ts._replace(discount=0.0)
+        return ts

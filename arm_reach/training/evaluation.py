@@ -1,0 +1,54 @@
+"""Noise-free evaluation at S_min over fixed, seeded start poses (SPEC section 8).
+
+One environment per target, stepped in lockstep so the actor runs once per step for all.
+Evaluation steps are not learning steps: nothing here touches a memory or an optimiser.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from arm_reach.agents import DDPG
+from arm_reach.config import Config
+from arm_reach.env import make_env
+
+
+class Evaluator:
+    def __init__(self, config: Config, targets: dict[str, np.ndarray]):
+        self.config = config
+        self.sets = {name: len(t) for name, t in targets.items()}
+        self.targets = np.concatenate(list(targets.values()))
+        seq = np.random.SeedSequence(config.evaluation.seed)
+        self.seeds = seq.generate_state(len(self.targets))  # one fixed start pose per target
+        self.envs = [make_env(config.env.arm, seed=0, config=config.env) for _ in self.targets]
+
+    def run(self, agent: DDPG) -> dict:
+        """Per set: success fraction and mean steps of the successful episodes."""
+        envs, size = self.envs, self.config.curriculum.s_min
+        obs = []
+        for env, target, seed in zip(envs, self.targets, self.seeds):
+            env.task.reseed(int(seed))
+            env.task.target_position, env.task.target_size = target, size
+            obs.append(env.reset().observation["observation"])
+        obs = np.array(obs)
+        active = np.ones(len(envs), bool)
+        success = np.zeros(len(envs), bool)
+        steps = np.zeros(len(envs), int)
+        while active.any():
+            idx = np.flatnonzero(active)
+            actions = agent.act(obs[idx])
+            for i, a in zip(idx, actions):
+                ts = envs[i].step(a)
+                obs[i] = ts.observation["observation"]
+                steps[i] += 1
+                if ts.last():
+                    active[i] = False
+                    success[i] = ts.discount == 0.0
+        out, start = {}, 0
+        for name, n in self.sets.items():
+            s, k = success[start:start + n], steps[start:start + n]
+            out[f"{name}_success"] = float(s.mean())
+            out[f"{name}_steps"] = float(k[s].mean()) if s.any() else float("nan")
+            out[f"{name}_per_target"] = s.astype(int).tolist()
+            start += n
+        return out

@@ -1,0 +1,170 @@
+"""A training run: stories over the shuffled training targets, evaluation, and the run
+directory (SPEC section 8). Resumable from the checkpoint written at every story boundary.
+
+run_dir/
+  config.yaml          the resolved config
+  episodes.csv         one row per episode
+  stories.csv          one row per story
+  checkpoint.pt        everything needed to resume after the last finished story
+  checkpoints/story_NNNN.pt   the agent after each story
+  agent.pt             the final agent (written when the run is complete)
+  metrics.json         the final evaluation
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import torch
+import yaml
+
+from arm_reach.agents import DDPG
+from arm_reach.agents.ddpg import save_agent
+from arm_reach.config import Config, ConfigError, dump_config, from_dict
+from arm_reach.env import make_env, target_layout
+from arm_reach.io import atomic_torch_save, atomic_write_text, read_csv, write_csv
+from arm_reach.memory import ReplayMemory
+from arm_reach.training.evaluation import Evaluator
+from arm_reach.training.stories import Learner, run_story
+
+log = logging.getLogger(__name__)
+
+EPISODE_COLUMNS = ["story", "episode", "target_size", "success", "steps", "phase",
+                   "cum_steps", "noise"]
+STORY_COLUMNS = ["story", "target_index", "target_x", "target_y", "target_z", "episodes",
+                 "steps", "cum_steps", "solved", "train_success", "test_success",
+                 "train_steps", "test_steps", "main_memory", "local_memory", "wall_s"]
+
+
+class RunExistsError(FileExistsError):
+    pass
+
+
+def _seeds(seed: int) -> dict[str, int]:
+    names = ("order", "env", "noise", "sample", "torch")
+    children = np.random.SeedSequence(seed).spawn(len(names))
+    return {n: int(c.generate_state(1)[0]) for n, c in zip(names, children)}
+
+
+def build_learner(config: Config) -> Learner:
+    seeds = _seeds(config.seed)
+    env = make_env(config.env.arm, seed=seeds["env"], config=config.env)
+    obs_dim = env.observation_spec()["observation"].shape[0]
+    n_act = env.action_spec().shape[0]
+    mem = config.memory.capacity
+    return Learner(config=config, env=env,
+                   agent=DDPG(obs_dim, n_act, config.agent, seed=seeds["torch"]),
+                   main=ReplayMemory(mem, obs_dim, n_act), local=ReplayMemory(mem, obs_dim, n_act),
+                   noise_rng=np.random.default_rng(seeds["noise"]),
+                   sample_rng=np.random.default_rng(seeds["sample"]))
+
+
+def story_order(config: Config, n_targets: int) -> np.ndarray:
+    """Training targets in the run's shuffled order, cut to `story.count`."""
+    order = np.random.default_rng(_seeds(config.seed)["order"]).permutation(n_targets)
+    return order[: config.story.count or n_targets]
+
+
+def _state(learner: Learner, next_story: int, wall_s: float) -> dict:
+    return {"next_story": next_story, "agent": learner.agent.state_dict(),
+            "main": learner.main.state_dict(),
+            "noise_rng": learner.noise_rng.bit_generator.state,
+            "sample_rng": learner.sample_rng.bit_generator.state,
+            "env_random": learner.env.task.random.get_state(),
+            "episodes_done": learner.episodes_done, "cum_steps": learner.cum_steps,
+            "wall_s": wall_s}
+
+
+def _restore(learner: Learner, state: dict) -> None:
+    learner.agent.load_state_dict(state["agent"])
+    learner.main.load_state_dict(state["main"])
+    learner.noise_rng.bit_generator.state = state["noise_rng"]
+    learner.sample_rng.bit_generator.state = state["sample_rng"]
+    learner.env.task.random.set_state(state["env_random"])
+    learner.episodes_done, learner.cum_steps = state["episodes_done"], state["cum_steps"]
+
+
+def load_run_config(run_dir: Path) -> Config:
+    path = Path(run_dir) / "config.yaml"
+    if not path.is_file():
+        raise FileNotFoundError(f"{run_dir}: not a run directory (no config.yaml)")
+    return from_dict(yaml.safe_load(path.read_text()))
+
+
+def _json_safe(v):
+    return None if isinstance(v, float) and not np.isfinite(v) else v
+
+
+def train(config: Config, run_dir: Path, resume: bool = False,
+          on_episode: Callable[[dict], None] | None = None,
+          on_story: Callable[[dict], None] | None = None) -> Path:
+    """Run (or, with `resume`, continue) the stories of `config` into `run_dir`."""
+    run_dir = Path(run_dir)
+    torch.set_num_threads(config.torch_threads)
+    learner = build_learner(config)
+    train_targets, test_targets = target_layout(learner.env.physics, config.layout)
+    order = story_order(config, len(train_targets))
+    sets = {k: v for k, v in (("train", train_targets), ("test", test_targets))
+            if getattr(config.evaluation, k)}
+    evaluator = Evaluator(config, sets) if config.evaluation.every and sets else None
+
+    episodes, stories, start, wall0 = [], [], 0, 0.0
+    ckpt = run_dir / "checkpoint.pt"
+    if resume:
+        if load_run_config(run_dir) != config:
+            raise ConfigError(f"{run_dir}/config.yaml differs from the config given to resume")
+        if ckpt.is_file():
+            state = torch.load(ckpt, weights_only=False)
+            _restore(learner, state)
+            start, wall0 = state["next_story"], state["wall_s"]
+            keep = lambda rows: [r for r in rows if int(r["story"]) < start]  # noqa: E731
+            episodes = keep(read_csv(run_dir / "episodes.csv"))
+            stories = keep(read_csv(run_dir / "stories.csv"))
+        log.info("resuming %s at story %d", run_dir, start)
+    else:
+        if run_dir.exists() and any(run_dir.iterdir()):
+            raise RunExistsError(f"{run_dir} exists and is not empty; use --resume to continue it")
+        run_dir.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(run_dir / "config.yaml", dump_config(config))
+
+    final: dict = {}
+    t_run = time.perf_counter() - wall0
+    for story in range(start, len(order)):
+        t0 = time.perf_counter()
+        target = train_targets[order[story]]
+        result = run_story(learner, story, target, on_episode=lambda r: (
+            episodes.append(r), on_episode and on_episode(r)))
+        last = story == len(order) - 1
+        ev = {}
+        if evaluator is not None and ((story + 1) % config.evaluation.every == 0 or last):
+            ev = evaluator.run(learner.agent)
+            final = ev
+        row = {"story": story, "target_index": int(order[story]),
+               **{f"target_{k}": round(float(v), 6) for k, v in zip("xyz", target)},
+               "episodes": result.episodes, "steps": result.steps,
+               "cum_steps": learner.cum_steps, "solved": int(result.solved),
+               **{k: ev.get(k, "") for k in ("train_success", "test_success", "train_steps",
+                                              "test_steps")},
+               "main_memory": len(learner.main), "local_memory": len(learner.local),
+               "wall_s": round(time.perf_counter() - t0, 3)}
+        stories.append(row)
+        write_csv(run_dir / "episodes.csv", EPISODE_COLUMNS, episodes)
+        write_csv(run_dir / "stories.csv", STORY_COLUMNS, stories)
+        atomic_torch_save(run_dir / "checkpoints" / f"story_{story:04d}.pt",
+                          learner.agent.state_dict())
+        atomic_torch_save(ckpt, _state(learner, story + 1, time.perf_counter() - t_run))
+        if on_story is not None:
+            on_story(row)
+
+    metrics = {"stories": len(order), "cum_steps": learner.cum_steps,
+               "solved": sum(int(r["solved"]) for r in stories),
+               "wall_s": round(time.perf_counter() - t_run, 3),
+               **{k: _json_safe(v) for k, v in final.items() if not k.endswith("per_target")}}
+    atomic_write_text(run_dir / "metrics.json", json.dumps(metrics, indent=2) + "\n")
+    save_agent(run_dir / "agent.pt", learner.agent, config, metrics)
+    return run_dir

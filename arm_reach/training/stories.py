@@ -1,0 +1,94 @@
+"""Algorithm 1 of the paper: stories of episodes of steps, with the target size controller
+and the main / local memories. One code path for both conditions: the baseline is the
+controller with S_max = S_min, so all its episodes run at S_min and reach both memories.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from arm_reach.agents import DDPG
+from arm_reach.config import Config
+from arm_reach.curriculum import TargetSizeController
+from arm_reach.env import ReachEnvironment
+from arm_reach.memory import ReplayMemory
+
+
+@dataclass
+class Learner:
+    """What learns and what it learns from: agent, memories, environment, random streams."""
+    config: Config
+    env: ReachEnvironment
+    agent: DDPG
+    main: ReplayMemory  # R_M
+    local: ReplayMemory  # R_L
+    noise_rng: np.random.Generator
+    sample_rng: np.random.Generator
+    episodes_done: int = 0  # over the whole run: drives the exploration schedule
+    cum_steps: int = 0  # learning steps over the whole run
+
+    def sigma(self) -> float:
+        """Exploration half-width: linear from sigma_start to sigma_end over sigma_episodes."""
+        a = self.config.agent
+        frac = min(self.episodes_done / a.sigma_episodes, 1.0)
+        return a.sigma_start + frac * (a.sigma_end - a.sigma_start)
+
+
+def run_episode(learner: Learner, size: float, to_main: bool) -> tuple[bool, int]:
+    """One episode at target size `size`, learning after every step. Returns (success, steps)."""
+    env, agent, cfg = learner.env, learner.agent, learner.config.agent
+    env.task.target_size = size
+    obs = env.reset().observation["observation"]
+    sigma = learner.sigma()
+    n_act = agent.action_dim
+    steps, success = 0, False
+    while True:
+        action = np.clip(agent.act(obs) + learner.noise_rng.uniform(-sigma, sigma, n_act), -1, 1)
+        ts = env.step(action)
+        next_obs = ts.observation["observation"]
+        terminal = ts.discount == 0.0  # a reach; a time-limit end keeps discount 1
+        learner.local.add(obs, action, ts.reward, next_obs, terminal)
+        if to_main:
+            learner.main.add(obs, action, ts.reward, next_obs, terminal)
+        if len(learner.local) >= cfg.batch_size:
+            agent.update(learner.local.sample(cfg.batch_size, learner.sample_rng))
+        steps += 1
+        obs = next_obs
+        if ts.last():
+            success = terminal
+            break
+    learner.episodes_done += 1
+    learner.cum_steps += steps
+    return success, steps
+
+
+@dataclass
+class StoryResult:
+    episodes: int
+    steps: int
+    solved: bool
+
+
+def run_story(learner: Learner, story: int, target: np.ndarray,
+              on_episode: Callable[[dict], None] | None = None) -> StoryResult:
+    """One story: a fixed target position, episodes until the fine-tune phase ends."""
+    learner.env.task.target_position = target  # assign a new position to the target
+    learner.local.copy_from(learner.main)  # replace the local memory by the main memory
+    controller = TargetSizeController(learner.config.curriculum, learner.config.story)
+    steps = 0
+    while not controller.done:
+        phase = controller.phase
+        size = controller.next_size()  # eq. 2: init / grow / shrink / fine-tune
+        noise = learner.sigma()
+        success, n = run_episode(learner, size, to_main=controller.at_min())
+        controller.record(success)
+        steps += n
+        if on_episode is not None:
+            on_episode({"story": story, "episode": controller.episode - 1,
+                        "target_size": round(size, 9), "success": int(success), "steps": n,
+                        "phase": phase, "cum_steps": learner.cum_steps,
+                        "noise": round(noise, 9)})
+    return StoryResult(controller.episode, steps, controller.solved)

@@ -1,0 +1,34 @@
+# The paper's protocol with SPEC defaults, task simplification condition.
+# Every key is optional; anything left out takes its default (arm_reach/config.py).
+seed: 0
+env:
+  arm: arm_2dof
+  max_steps: 800
+curriculum:
+  condition: simplification
+  episode_threshold: 20
+  performance_threshold: 0.9
+  window: 20
+  s_min: 0.01
+  s_max: 0.04
+  delta_plus: 0.004
+  delta_minus: 0.002
+story:
+  count: null          # all 72 training targets
+  reliable_successes: 20
+  fine_tune_episodes: 50
+  max_episodes: 1500
+memory:
+  capacity: 1000000
+agent:
+  hidden: [400]
+  actor_lr: 0.0001
+  critic_lr: 0.0002
+  gamma: 0.99
+  tau: 0.001
+  batch_size: 64
+  sigma_start: 0.3
+  sigma_end: 0.05
+  sigma_episodes: 300
+evaluation:
+  every: 1

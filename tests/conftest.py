@@ -1,0 +1,35 @@
+import os
+
+os.environ.setdefault("MUJOCO_GL", "disable")  # only rendering tests need OpenGL
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+ARMS = ["arm_2dof"]
+
+
+@pytest.fixture(params=ARMS)
+def arm(request) -> str:
+    return request.param
+
+
+def ik_2dof(target_xy: np.ndarray, l1: float = 0.1, l2: float = 0.1) -> np.ndarray:
+    """Closed-form inverse kinematics of the planar arm (elbow solution with q1 > 0)."""
+    x, y = target_xy
+    c = (x * x + y * y - l1 * l1 - l2 * l2) / (2 * l1 * l2)
+    q1 = np.arccos(np.clip(c, -1, 1))
+    q0 = np.arctan2(y, x) - np.arctan2(l2 * np.sin(q1), l1 + l2 * np.cos(q1))
+    return np.array([q0, q1])
+
+
+def servo_to(env, q_goal: np.ndarray, max_steps: int = 2000):
+    """Drive the servos toward joint angles `q_goal` at up to 1 degree per step; yields steps."""
+    deg = np.deg2rad(env.task.config.action_deg)
+    for _ in range(max_steps):
+        err = q_goal - env.physics.data.ctrl
+        wrap = ~env.physics.joint_limited()  # the short way round, where the joint allows it
+        err[wrap] = np.angle(np.exp(1j * err[wrap]))
+        ts = env.step(np.clip(err / deg, -1, 1))
+        yield ts
+        if ts.last():
+            return

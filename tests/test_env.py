@@ -1,0 +1,173 @@
+import numpy as np
+import pytest
+from conftest import ik_2dof, servo_to
+
+import arm_reach
+from arm_reach.config import EnvConfig, LayoutConfig
+from arm_reach.env import load_physics, target_layout
+
+FAR = np.array([0.5, 0.5, 0.0])
+
+
+def test_specs(arm):
+    env = arm_reach.make_env(arm, seed=0)
+    n = env.physics.n_joints
+    obs_dim = 2 * n + (3 if env.physics.target_frame == "polar" else 5)
+    spec = env.observation_spec()["observation"]
+    assert spec.shape == (obs_dim,) and np.issubdtype(spec.dtype, np.floating)
+    a = env.action_spec()
+    assert a.shape == (n,) and np.all(a.minimum == -1) and np.all(a.maximum == 1)
+    ts = env.reset()
+    for _ in range(50):
+        assert ts.observation["observation"].shape == (obs_dim,)
+        assert np.all(np.isfinite(ts.observation["observation"]))
+        ts = env.step(np.random.default_rng(0).uniform(-1, 1, n))
+
+
+def test_2dof_observation_is_paper_eq3():
+    env = arm_reach.make_env("arm_2dof", seed=3)
+    assert env.observation_spec()["observation"].shape == (7,)
+    env.task.target_position = np.array([0.0, 0.1, 0.0])
+    obs = env.reset().observation["observation"]
+    q = env.physics.joint_angles()
+    np.testing.assert_allclose(obs[:4], [np.sin(q[0]), np.cos(q[0]), np.sin(q[1]), np.cos(q[1])])
+    np.testing.assert_allclose(obs[4:], [1.0, 0.0, 0.5], atol=1e-12)  # theta 90 deg, r = R / 2
+
+
+@pytest.mark.parametrize("joint", [0, 1])
+def test_held_action_moves_one_degree_per_step(joint):
+    env = arm_reach.make_env("arm_2dof", seed=1)
+    env.task.target_position = FAR
+    env.reset()
+    env.physics.set_pose(np.array([0.0, -2.0]))  # away from the elbow limit
+    action = np.zeros(2)
+    action[joint] = 1.0
+    angles = []
+    for _ in range(40):
+        env.step(action)
+        angles.append(env.physics.joint_angles()[joint])
+    rates = np.rad2deg(np.diff(angles)[10:])  # once moving
+    assert np.all(np.abs(rates - 1.0) <= 0.1), rates
+    other = env.physics.joint_angles()[1 - joint]
+    assert abs(other - [0.0, -2.0][1 - joint]) < np.deg2rad(1)
+
+
+def test_joint_limits_hold():
+    env = arm_reach.make_env("arm_2dof", seed=2)
+    env.task.target_position = FAR
+    env.reset()
+    lo, hi = env.physics.joint_ranges()[1]
+    for action in ([0.0, 1.0], [0.0, -1.0]):
+        for _ in range(400):
+            env.step(np.array(action))
+        q = env.physics.joint_angles()[1]
+        assert lo - 1e-3 <= q <= hi + 1e-3
+        assert env.physics.data.ctrl[1] in (pytest.approx(lo), pytest.approx(hi))
+
+
+def test_target_size_written_at_reset_is_scored():
+    env = arm_reach.make_env("arm_2dof", seed=4)
+    env.task.target_position = FAR
+    env.reset()
+    tip = env.physics.fingertip_position()
+    # a target 0.03 m from the fingertip: reached with radius 0.035, not with 0.025
+    for size, reached in ((0.035, True), (0.025, False)):
+        env.task.target_size = size
+        env.task.target_position = tip + np.array([0.03, 0.0, 0.0])
+        env.reset()  # draws a new start pose; put the arm back where it was
+        assert env.physics.target_size() == size
+        assert env.physics.model.site_size[env.physics.model.name2id("target", "site"), 0] == size
+        np.testing.assert_allclose(env.physics.target_position(), env.task.target_position)
+        q = ik_2dof(tip[:2])
+        env.physics.set_pose(q)
+        assert env.physics.reached() == reached
+        ts = env.step(np.zeros(2))
+        assert (ts.reward == 10.0) == reached
+
+
+def test_far_target_truncates_at_800_with_discount_1():
+    env = arm_reach.make_env("arm_2dof", seed=5)
+    env.task.target_position = FAR  # outside the reach
+    env.reset()
+    rewards = []
+    while True:
+        ts = env.step(np.array([1.0, 0.3]))
+        rewards.append(ts.reward)
+        if ts.last():
+            break
+    assert len(rewards) == 800
+    assert np.allclose(rewards, -0.001)
+    assert ts.discount == 1.0
+
+
+def test_scripted_ik_reaches_layout_targets():
+    physics = load_physics("arm_2dof")
+    train, test = target_layout(physics, LayoutConfig())
+    assert len(train) == 72 and len(test) == 24
+    env = arm_reach.make_env("arm_2dof", seed=6)
+    for target in np.concatenate([train[::7], test[::5]]):
+        env.task.target_position, env.task.target_size = target, 0.01
+        env.reset()
+        *_, ts = servo_to(env, ik_2dof(target[:2]))
+        assert ts.reward == 10.0 and ts.discount == 0.0, target
+
+
+def test_success_on_the_last_step_is_terminal():
+    target = np.array([0.12, 0.05, 0.0])
+
+    def steps_to_reach(max_steps):
+        env = arm_reach.make_env("arm_2dof", seed=8, config=EnvConfig(max_steps=max_steps))
+        env.task.target_position = target
+        env.reset()
+        ts_all = list(servo_to(env, ik_2dof(target[:2])))
+        return len(ts_all), ts_all[-1]
+
+    n, ts = steps_to_reach(800)
+    assert ts.discount == 0.0 and n < 800
+    n2, ts2 = steps_to_reach(n)  # the time limit falls on the step of the reach
+    assert n2 == n and ts2.reward == 10.0 and ts2.discount == 0.0
+
+
+def test_same_seed_same_trajectory_other_seed_other_start():
+    def trajectory(seed):
+        env = arm_reach.make_env("arm_2dof", seed=seed)
+        env.task.target_position = FAR
+        rng = np.random.default_rng(0)
+        out = [env.reset().observation["observation"]]
+        for _ in range(30):
+            out.append(env.step(rng.uniform(-1, 1, 2)).observation["observation"])
+        return np.array(out)
+
+    np.testing.assert_array_equal(trajectory(11), trajectory(11))
+    assert not np.allclose(trajectory(11)[0], trajectory(12)[0])
+
+
+def test_start_pose_is_redrawn_when_already_inside_target():
+    env = arm_reach.make_env("arm_2dof", seed=0)
+    env.task.target_position = np.array([0.05, 0.0, 0.0])
+    env.task.target_size = 0.15  # covers much of the workspace
+    for _ in range(20):
+        env.reset()
+        assert not env.physics.reached()
+
+
+def test_make_env_takes_an_mjcf_path(tmp_path):
+    from arm_reach.resources import resolve_arm
+    path = tmp_path / "my_arm.xml"
+    path.write_text(resolve_arm("arm_2dof").read_text())
+    env = arm_reach.make_env(path, seed=0)
+    assert env.reset().observation["observation"].shape == (7,)
+
+
+def test_unknown_arm_names_the_choices():
+    with pytest.raises(ValueError, match="arm_2dof"):
+        arm_reach.make_env("no_such_arm")
+
+
+def test_model_without_conventions_is_refused(tmp_path):
+    path = tmp_path / "bare.xml"
+    path.write_text("<mujoco><worldbody><body name='base'><joint name='j' type='hinge'/>"
+                    "<geom size='0.1'/></body></worldbody>"
+                    "<actuator><position joint='j'/></actuator></mujoco>")
+    with pytest.raises(ValueError, match="lacks the (site|body)"):
+        arm_reach.make_env(path).reset()
