@@ -10,7 +10,8 @@ from arm_reach.config import TargetSetConfig
 def target_set(config: TargetSetConfig, reach: float,
                base: np.ndarray = np.zeros(3)) -> np.ndarray:
     """(N, 3) world positions: for each elevation, each ring radius, each azimuth."""
-    az = np.deg2rad(config.azimuth_offset_deg + 360.0 * np.arange(config.azimuths) / config.azimuths)
+    steps = 360.0 * np.arange(config.azimuths) / config.azimuths
+    az = np.deg2rad(config.azimuth_offset_deg + steps)
     points = []
     for el in np.deg2rad(config.elevations_deg):
         for r in config.radii:

@@ -1,0 +1,83 @@
+import pytest
+
+from arm_reach.config import CurriculumConfig, StoryConfig
+from arm_reach.curriculum import ADAPT, FINE_TUNE, INIT, TargetSizeController
+
+C = CurriculumConfig(episode_threshold=3, window=4, performance_threshold=0.75, s_min=0.01,
+                     s_max=0.02, delta_plus=0.004, delta_minus=0.002)
+S = StoryConfig(reliable_successes=2, fine_tune_episodes=3, max_episodes=100)
+
+
+def run(outcomes, curriculum=C, story=S):
+    """Feed a success sequence; return [(phase, size)] of the episodes that ran."""
+    ctl = TargetSizeController(curriculum, story)
+    trace = []
+    for ok in outcomes:
+        if ctl.done:
+            break
+        phase = ctl.phase
+        trace.append((phase, round(ctl.next_size(), 9)))
+        ctl.record(ok)
+    return trace, ctl
+
+
+def test_init_then_grow_with_clamp_at_s_max():
+    trace, ctl = run([0] * 7)
+    assert trace == [(INIT, 0.01)] * 3 + [(ADAPT, 0.014), (ADAPT, 0.018), (ADAPT, 0.02),
+                                          (ADAPT, 0.02)]
+    assert not ctl.done and not ctl.solved
+
+
+def test_shrink_slowly_with_clamp_at_s_min_then_fine_tune():
+    # fail the init episodes, grow twice, then succeed: MAS rises past 0.75, the target shrinks
+    outcomes = [0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1, 1]
+    trace, ctl = run(outcomes)
+    sizes = [s for _, s in trace]
+    assert sizes[:5] == [0.01, 0.01, 0.01, 0.014, 0.018]
+    # after the 5 failures MAS = 1/4, 2/4, 3/4 ... : grows until MAS >= 0.75
+    assert sizes[5:8] == [0.02, 0.02, 0.02]
+    assert sizes[8:12] == [0.018, 0.016, 0.014, 0.012]
+    assert sizes[12] == 0.01  # clamped at S_min (floating steps land exactly on it)
+    # successes at S_min: episode 12 and 13 -> reliable (2) -> fine-tune follows
+    assert ctl.solved and ctl.phase == FINE_TUNE
+
+
+def test_fine_tune_runs_exact_count_at_s_min_whatever_the_outcome():
+    trace, ctl = run([1, 1, 0, 0, 0, 0, 0, 0])
+    assert [p for p, _ in trace] == [INIT, INIT, FINE_TUNE, FINE_TUNE, FINE_TUNE]
+    assert all(s == 0.01 for _, s in trace)
+    assert ctl.done and ctl.solved and ctl.episode == 5
+
+
+def test_successes_above_s_min_do_not_count():
+    trace, ctl = run([0, 0, 0, 1, 1, 1, 1])  # successes at 0.014 .. 0.02
+    assert all(s > 0.01 for _, s in trace[3:])
+    assert ctl.successes_at_min == 0 and not ctl.solved
+
+
+def test_max_episodes_ends_unsolved():
+    trace, ctl = run([0] * 50, story=StoryConfig(reliable_successes=2, fine_tune_episodes=3,
+                                                 max_episodes=10))
+    assert len(trace) == 10 and ctl.done and not ctl.solved
+
+
+def test_baseline_never_grows():
+    trace, _ = run([0] * 20, curriculum=CurriculumConfig(**{**C.__dict__,
+                                                            "condition": "baseline"}))
+    assert {s for _, s in trace} == {0.01}
+    assert trace[5][0] == ADAPT  # same phases, same code path
+
+
+def test_mas_is_eq1():
+    _, ctl = run([1, 0, 1, 1, 1, 0])
+    assert ctl.mas() == pytest.approx(3 / 4)  # the last 4 (the window): 1, 1, 1, 0
+
+
+def test_state_round_trip():
+    _, ctl = run([0, 0, 0, 0, 1, 1])
+    other = TargetSizeController(C, S)
+    other.load_state_dict(ctl.state_dict())
+    for _ in range(5):
+        assert other.next_size() == ctl.next_size() and other.phase == ctl.phase
+        other.record(True)
+        ctl.record(True)

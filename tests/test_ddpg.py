@@ -1,0 +1,144 @@
+import numpy as np
+import pytest
+import torch
+
+from arm_reach.agents import DDPG, NonFiniteLossError, load_agent, losses
+from arm_reach.agents.ddpg import save_agent
+from arm_reach.config import AgentConfig, Config
+from arm_reach.memory import Batch
+
+CFG = AgentConfig(hidden=(16,), batch_size=4)
+
+
+def batch(rng, n=8, obs=7, act=2, lead=()):
+    return Batch(rng.standard_normal((*lead, n, obs)).astype(np.float32),
+                 rng.uniform(-1, 1, (*lead, n, act)).astype(np.float32),
+                 rng.standard_normal((*lead, n)).astype(np.float32),
+                 rng.standard_normal((*lead, n, obs)).astype(np.float32),
+                 (rng.random((*lead, n)) < 0.3).astype(np.float32))
+
+
+def test_critic_target_hand_computed_terminal_vs_truncated():
+    r = torch.tensor([10.0, -0.001, -0.001])
+    terminal = torch.tensor([1.0, 0.0, 0.0])  # a reach; a plain step; a time-limit end
+    next_q = torch.tensor([5.0, 2.0, -1.0])
+    y = losses.critic_target(r, terminal, next_q, gamma=0.99)
+    torch.testing.assert_close(y, torch.tensor([10.0, -0.001 + 1.98, -0.001 - 0.99]))
+
+
+def test_losses_hand_computed():
+    assert losses.critic_loss(torch.tensor([1.0, 3.0]), torch.tensor([0.0, 1.0])) == 2.5
+    assert losses.actor_loss(torch.tensor([1.0, 3.0])) == -2.0
+
+
+@pytest.mark.parametrize("tau,expect", [(0.0, 0.0), (1.0, 1.0), (0.25, 0.25)])
+def test_soft_update_edge_cases(tau, expect):
+    target, source = [torch.zeros(3)], [torch.ones(3)]
+    losses.soft_update(target, source, tau)
+    torch.testing.assert_close(target[0], torch.full((3,), expect))
+    torch.testing.assert_close(source[0], torch.ones(3))  # the source is untouched
+
+
+def test_actions_are_bounded_and_shaped():
+    agent = DDPG(7, 2, CFG, seed=0)
+    obs = np.random.default_rng(0).standard_normal((50, 7)) * 100
+    a = agent.act(obs)
+    assert a.shape == (50, 2) and np.all(np.abs(a) <= 1)
+    assert agent.act(obs[0]).shape == (2,)
+    np.testing.assert_allclose(agent.act(obs[3]), a[3], rtol=1e-6)
+
+
+def test_update_matches_an_autograd_reference():
+    """One update equals DDPG written with torch.nn + autograd, on the same weights."""
+    rng = np.random.default_rng(0)
+    agent = DDPG(7, 2, AgentConfig(hidden=(16,), tau=0.1), seed=1)
+    b = batch(rng)
+
+    def module(net, tanh):
+        lin = [torch.nn.Linear(w.shape[1], w.shape[2]) for w in net.weights]
+        with torch.no_grad():
+            for layer, w, bias in zip(lin, net.weights, net.biases):
+                layer.weight.copy_(w[0].T)
+                layer.bias.copy_(bias[0, 0])
+        seq = [lin[0], torch.nn.ReLU(), lin[1]] + ([torch.nn.Tanh()] if tanh else [])
+        return torch.nn.Sequential(*seq)
+
+    actor, critic = module(agent.actor, True), module(agent.critic, False)
+    actor_t, critic_t = module(agent.actor_target, True), module(agent.critic_target, False)
+    a_opt = torch.optim.Adam(actor.parameters(), lr=1e-4)
+    c_opt = torch.optim.Adam(critic.parameters(), lr=2e-4)
+    s, a, r, s2, d = (torch.from_numpy(x) for x in b)
+    with torch.no_grad():
+        y = r + 0.99 * (1 - d) * critic_t(torch.cat([s2, actor_t(s2)], -1)).squeeze(-1)
+    c_loss = ((critic(torch.cat([s, a], -1)).squeeze(-1) - y) ** 2).mean()
+    c_opt.zero_grad()
+    c_loss.backward()
+    c_opt.step()
+    a_loss = -critic(torch.cat([s, actor(s)], -1)).mean()
+    a_opt.zero_grad()
+    a_loss.backward()
+    a_opt.step()
+
+    mine_c, mine_a = agent.update(b)
+    assert mine_c[0] == pytest.approx(c_loss.item(), rel=1e-5)
+    assert mine_a[0] == pytest.approx(a_loss.item(), rel=1e-5)
+    torch.testing.assert_close(agent.actor.weights[0][0].T, actor[0].weight.detach())
+    torch.testing.assert_close(agent.critic.weights[1][0].T, critic[2].weight.detach())
+    # the target moved a tenth of the way to the updated critic
+    t0 = critic_t[2].weight.detach()
+    torch.testing.assert_close(agent.critic_target.weights[1][0].T,
+                               t0 + 0.1 * (critic[2].weight.detach() - t0))
+
+
+def test_members_learn_independently():
+    rng = np.random.default_rng(2)
+    b = batch(rng, lead=(3,))
+    multi = DDPG(7, 2, CFG, seed=5, members=3)
+    single = DDPG(7, 2, CFG, seed=5, members=1)
+    with torch.no_grad():  # member 1 of `multi` starts as `single`
+        for p, q in zip(multi.actor.params() + multi.critic.params(),
+                        single.actor.params() + single.critic.params()):
+            p[1].copy_(q[0])
+        for p, q in zip(multi.actor_target.params() + multi.critic_target.params(),
+                        single.actor_target.params() + single.critic_target.params()):
+            p[1].copy_(q[0])
+    for _ in range(3):
+        c_multi, _ = multi.update(b)
+        c_single, _ = single.update(Batch(*(x[1] for x in b)))
+        assert c_multi[1] == pytest.approx(c_single[0], rel=1e-5)
+    torch.testing.assert_close(multi.actor.weights[0][1], single.actor.weights[0][0])
+
+
+def test_checkpoint_round_trip_gives_identical_actions(tmp_path):
+    rng = np.random.default_rng(1)
+    agent = DDPG(7, 2, CFG, seed=3)
+    for _ in range(5):
+        agent.update(batch(rng))
+    config = Config(agent=CFG)
+    save_agent(tmp_path / "agent.pt", agent, config)
+    loaded, loaded_cfg = load_agent(tmp_path / "agent.pt")
+    assert loaded_cfg == config
+    obs = rng.standard_normal((20, 7))
+    np.testing.assert_array_equal(loaded.act(obs), agent.act(obs))
+    b = batch(rng)
+    np.testing.assert_array_equal(loaded.update(b)[0], agent.update(b)[0])  # optimiser too
+
+
+def test_checkpoint_of_another_shape_is_refused(tmp_path):
+    agent = DDPG(7, 2, CFG)
+    other = DDPG(9, 3, CFG)
+    with pytest.raises(ValueError, match="does not match"):
+        other.load_state_dict(agent.state_dict())
+    (tmp_path / "x.pt").write_bytes(b"not a checkpoint")
+    with pytest.raises(Exception):
+        load_agent(tmp_path / "x.pt")
+    with pytest.raises(FileNotFoundError):
+        load_agent(tmp_path / "missing.pt")
+
+
+def test_non_finite_loss_stops():
+    agent = DDPG(7, 2, CFG)
+    b = batch(np.random.default_rng(0))
+    b.reward[0] = np.inf
+    with pytest.raises(NonFiniteLossError):
+        agent.update(b)

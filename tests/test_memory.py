@@ -1,0 +1,65 @@
+import numpy as np
+import pytest
+
+from arm_reach.memory import ReplayMemory
+
+
+def fill(mem, start, n):
+    for i in range(start, start + n):
+        mem.add(np.full(3, i), np.full(2, -i), float(i), np.full(3, i + 0.5), i % 2 == 0)
+
+
+def test_wrap_around_keeps_the_newest():
+    mem = ReplayMemory(5, 3, 2)
+    fill(mem, 0, 7)
+    assert len(mem) == 5 and mem.pos == 2
+    assert sorted(mem.reward.tolist()) == [2, 3, 4, 5, 6]
+    np.testing.assert_array_equal(mem.obs[0], [5, 5, 5])
+
+
+def test_sampling_draws_only_filled_slots():
+    mem = ReplayMemory(100, 3, 2)
+    fill(mem, 1, 4)  # rewards 1..4; slots 4..99 are zeros and must never be drawn
+    b = mem.sample(1000, np.random.default_rng(0))
+    assert set(b.reward.tolist()) == {1.0, 2.0, 3.0, 4.0}
+    np.testing.assert_array_equal(b.next_obs[:, 0], b.reward + 0.5)
+    np.testing.assert_array_equal(b.terminal, (b.reward % 2 == 0).astype(np.float32))
+    assert b.obs.dtype == np.float32 and b.obs.shape == (1000, 3)
+
+
+def test_sampling_an_empty_memory_fails():
+    with pytest.raises(ValueError):
+        ReplayMemory(4, 3, 2).sample(2, np.random.default_rng(0))
+
+
+def test_copy_at_story_start_and_independence():
+    main, local = ReplayMemory(6, 3, 2), ReplayMemory(6, 3, 2)
+    fill(local, 100, 6)  # stale content from the last story
+    fill(main, 0, 8)  # wrapped
+    local.copy_from(main)
+    assert (local.pos, local.size) == (main.pos, main.size)
+    for f in ReplayMemory._FIELDS:
+        np.testing.assert_array_equal(getattr(local, f), getattr(main, f))
+    fill(local, 50, 1)
+    assert 50.0 not in main.reward  # a copy, not a view
+
+
+def test_copy_of_a_partly_filled_memory_forgets_the_rest():
+    main, local = ReplayMemory(6, 3, 2), ReplayMemory(6, 3, 2)
+    fill(local, 100, 6)
+    fill(main, 0, 2)
+    local.copy_from(main)
+    assert len(local) == 2
+    assert set(local.sample(200, np.random.default_rng(1)).reward.tolist()) == {0.0, 1.0}
+
+
+def test_state_round_trip():
+    mem = ReplayMemory(6, 3, 2)
+    fill(mem, 0, 8)
+    other = ReplayMemory(6, 3, 2)
+    other.load_state_dict(mem.state_dict())
+    g1, g2 = np.random.default_rng(3), np.random.default_rng(3)
+    for a, b in zip(mem.sample(10, g1), other.sample(10, g2)):
+        np.testing.assert_array_equal(a, b)
+    with pytest.raises(ValueError, match="capacity"):
+        ReplayMemory(7, 3, 2).load_state_dict(mem.state_dict())

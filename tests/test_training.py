@@ -1,0 +1,191 @@
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from arm_reach.cli import main
+from arm_reach.config import load_config
+from arm_reach.io import read_csv
+from arm_reach.training import stories
+from arm_reach.training.run import build_learner, train
+
+SMOKE = load_config("smoke")
+
+
+def without_wall(rows):
+    return [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]
+
+
+def test_story_loop_phases_routing_and_fine_tune(monkeypatch):
+    """Algorithm 1 wiring: scripted outcomes in, sizes / memories / phases out."""
+    cfg = load_config("smoke", ["story.reliable_successes=3", "story.fine_tune_episodes=4",
+                                "story.max_episodes=50",
+                                "curriculum.episode_threshold=2"])
+    learner = build_learner(cfg)
+    outcomes = iter([0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1])
+    calls = []
+
+    def fake_episode(lr, size, to_main):
+        calls.append((round(size, 9), to_main))
+        return bool(next(outcomes)), 5
+
+    monkeypatch.setattr(stories, "run_episode", fake_episode)
+    rows = []
+    result = stories.run_story(learner, 0, np.array([0.1, 0.0, 0.0]), on_episode=rows.append)
+    s_min = cfg.curriculum.s_min
+    assert [r["phase"] for r in rows[:2]] == ["init", "init"]
+    assert all(size == s_min for size, _ in calls[:2])
+    assert calls[2][0] > s_min  # a failure after the init phase grows the target
+    assert all(to_main == (size == s_min) for size, to_main in calls)  # the routing rule
+    fine = [r for r in rows if r["phase"] == "fine_tune"]
+    assert len(fine) == 4 and all(r["target_size"] == s_min for r in fine)
+    assert rows[-1]["phase"] == "fine_tune" and result.solved
+    assert result.episodes == len(rows) and result.steps == 5 * len(rows)
+
+
+def test_story_ends_unsolved_after_max_episodes(monkeypatch):
+    cfg = load_config("smoke", ["story.max_episodes=7"])
+    monkeypatch.setattr(stories, "run_episode", lambda lr, size, to_main: (False, 3))
+    result = stories.run_story(build_learner(cfg), 0, np.array([0.1, 0.0, 0.0]))
+    assert (result.episodes, result.solved) == (7, False)
+
+
+def test_episode_memories_and_learning_steps():
+    learner = build_learner(SMOKE)
+    learner.env.task.target_position = np.array([0.5, 0.5, 0.0])  # unreachable: full episodes
+    ok, n = stories.run_episode(learner, 0.04, to_main=False)
+    assert (ok, n) == (False, 100) and len(learner.local) == 100 and len(learner.main) == 0
+    ok, n = stories.run_episode(learner, 0.04, to_main=True)
+    assert len(learner.local) == 200 and len(learner.main) == 100
+    assert learner.cum_steps == 200 and learner.episodes_done == 2
+    assert learner.main.terminal[:100].sum() == 0  # the time-limit end is not terminal
+
+
+def test_exploration_schedule():
+    learner = build_learner(load_config("smoke", ["agent.sigma_episodes=300"]))
+    for done, sigma in ((0, 0.3), (150, 0.175), (300, 0.05), (1000, 0.05)):
+        learner.episodes_done = done
+        assert learner.sigma() == pytest.approx(sigma)
+
+
+def test_train_end_to_end_writes_the_run_directory(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["train", "smoke", "--out", str(out), "--seed", "3", "-q"]) == 0
+    for name in ("config.yaml", "episodes.csv", "stories.csv", "checkpoint.pt", "agent.pt",
+                 "metrics.json", "checkpoints/story_0000.pt", "checkpoints/story_0001.pt"):
+        assert (out / name).is_file(), name
+    assert load_config(out / "config.yaml").seed == 3
+    eps, sts = read_csv(out / "episodes.csv"), read_csv(out / "stories.csv")
+    assert list(eps[0]) == ["story", "episode", "target_size", "success", "steps", "phase",
+                            "cum_steps", "noise"]
+    assert len(sts) == 2 and int(sts[-1]["cum_steps"]) == sum(int(e["steps"]) for e in eps)
+    assert sum(int(s["episodes"]) for s in sts) == len(eps)
+    for col in ("train_success", "test_success"):
+        assert 0.0 <= float(sts[-1][col]) <= 1.0
+    assert {e["phase"] for e in eps} <= {"init", "adapt", "fine_tune"}
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["cum_steps"] == int(sts[-1]["cum_steps"])
+    # evaluate the finished run
+    assert main(["evaluate", str(out)]) == 0
+    assert "train" in capsys.readouterr().out
+    assert json.loads((out / "agent_evaluation.json").read_text())["train_success"] >= 0
+
+
+def test_same_seed_same_run(tmp_path):
+    a, b = train(SMOKE, tmp_path / "a"), train(SMOKE, tmp_path / "b")
+    assert without_wall(read_csv(a / "stories.csv")) == without_wall(read_csv(b / "stories.csv"))
+    assert (a / "episodes.csv").read_text() == (b / "episodes.csv").read_text()
+    wa = torch.load(a / "agent.pt", weights_only=False)["agent"]["actor"]
+    wb = torch.load(b / "agent.pt", weights_only=False)["agent"]["actor"]
+    assert all(torch.equal(x, y) for x, y in zip(wa, wb))
+    c = train(load_config("smoke", ["seed=1"]), tmp_path / "c")
+    assert (a / "episodes.csv").read_text() != (c / "episodes.csv").read_text()
+
+
+def test_resume_after_sigkill_gives_the_same_run(tmp_path):
+    overrides = ["story.count=4"]
+    ref = train(load_config("smoke", overrides), tmp_path / "ref")
+    run = tmp_path / "killed"
+    env = {**os.environ, "MUJOCO_GL": "disable"}
+    cmd = [sys.executable, "-m", "arm_reach.cli", "train", "smoke", "--out", str(run), "-q",
+           *[a for o in overrides for a in ("--set", o)]]
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while time.time() < deadline:  # kill once the second story's checkpoint is down
+        if (run / "checkpoints" / "story_0001.pt").exists():
+            break
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert not (run / "agent.pt").exists()  # killed before the end
+    done = len(read_csv(run / "stories.csv"))
+    assert 1 <= done < 4
+    assert main(["train", "--resume", str(run), "-q"]) == 0
+    assert without_wall(read_csv(run / "stories.csv")) == without_wall(
+        read_csv(ref / "stories.csv"))
+    assert (run / "episodes.csv").read_text() == (ref / "episodes.csv").read_text()
+
+
+@pytest.mark.parametrize("override,needle", [
+    ("agent.bogus=1", "agent.bogus: unknown key"),
+    ("agent.gamma=1.5", "agent.gamma: must be >= 0 and <= 1"),
+    ("agent.hidden=big", "agent.hidden: expected a non-empty list of int"),
+    ("curriculum.condition=easy", "curriculum.condition: allowed are 'simplification'"),
+    ("curriculum.s_max=0.001", "curriculum.s_max: must be >= curriculum.s_min"),
+    ("story.max_episodes=0", "story.max_episodes: must be >= 1"),
+    ("env.arm=no_such_arm", "unknown arm 'no_such_arm'"),
+])
+def test_bad_config_is_refused_before_any_work(tmp_path, capsys, override, needle):
+    out = tmp_path / "run"
+    assert main(["train", "smoke", "--out", str(out), "--set", override]) == 2
+    assert needle in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_missing_config_file_and_existing_run_are_refused(tmp_path, capsys):
+    assert main(["train", str(tmp_path / "nope.yaml")]) == 2
+    assert "no such file" in capsys.readouterr().err
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "keep.txt").write_text("mine")
+    assert main(["train", "smoke", "--out", str(out)]) == 2
+    assert "--resume" in capsys.readouterr().err and (out / "keep.txt").read_text() == "mine"
+    assert main(["evaluate", str(tmp_path / "nothing")]) == 2
+
+
+def test_non_finite_loss_stops_and_keeps_the_last_checkpoint(tmp_path, monkeypatch, capsys):
+    from arm_reach.agents import ddpg
+
+    calls = {"n": 0}
+    real = ddpg.DDPG.update
+
+    def flaky(self, batch):
+        calls["n"] += 1
+        if calls["n"] > 1500:  # well into the second story
+            batch = batch._replace(reward=batch.reward * np.float32("nan"))
+        return real(self, batch)
+
+    monkeypatch.setattr(ddpg.DDPG, "update", flaky)
+    out = tmp_path / "run"
+    assert main(["train", "smoke", "--out", str(out), "-q"]) == 3
+    assert "non-finite loss" in capsys.readouterr().err
+    assert (out / "checkpoint.pt").is_file() and not (out / "agent.pt").exists()
+    assert len(read_csv(out / "stories.csv")) == 1
+
+
+def test_packaged_configs_compose():
+    paper, base = load_config("paper"), load_config("baseline")
+    assert base.curriculum.condition == "baseline"
+    assert base.agent == paper.agent and base.story == paper.story
+    assert load_config("paper-deep").agent.hidden == (400, 400)
+    for name in ("quick", "smoke"):
+        load_config(name)
+    assert Path(__file__).parent.parent.joinpath("configs", "baseline.yaml").read_text().count(
+        "\n") < 6  # a composition, not a copy
