@@ -93,6 +93,38 @@ def cmd_layout(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_compare(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from arm_reach.compare import compare, members
+    from arm_reach.report import report
+
+    todo = members(args.config, args.seeds, [c.strip() for c in args.conditions.split(",")],
+                   args.set or [])
+    out = Path(args.out)
+    done0 = sum(m.status(out) == "done" for m in todo) if out.is_dir() else 0
+    bar = tqdm(total=len(todo), initial=done0, unit="run", dynamic_ncols=True,
+               disable=args.quiet)
+
+    def on_progress(done: int, running: int) -> None:
+        bar.n = done0 + done
+        bar.set_postfix_str(f"running {running}")
+
+    wall = compare(todo, out, workers=args.workers, backend=args.backend, address=args.address,
+                   on_progress=on_progress)
+    bar.n = len(todo)
+    bar.close()
+    print(f"{len(todo)} runs in {out} ({wall / 60:.1f} min this time)")
+    print(f"report: {report(out)}")
+    return 0
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from arm_reach.report import report
+    print(f"report: {report(Path(args.out), figures=args.figures)}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="arm-reach",
@@ -119,6 +151,29 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("agent", metavar="RUN_DIR_OR_AGENT")
     e.add_argument("--out", help="JSON file to write (default: beside the agent)")
     e.set_defaults(func=cmd_evaluate)
+
+    c = sub.add_parser("compare", help="both conditions over several seeds, then the report",
+                       description="Run every (condition, seed) member as an ordinary train run "
+                       "in OUT/CONDITION_seedN; a rerun skips finished runs and resumes killed "
+                       "ones. Ends with `arm-reach report OUT`.")
+    c.add_argument("config", help="YAML config or packaged name, e.g. quick")
+    c.add_argument("--seeds", type=int, default=3, help="seeds 0..N-1 per condition (default 3)")
+    c.add_argument("--conditions", default="baseline,simplification",
+                   help="comma-separated (default: baseline,simplification)")
+    c.add_argument("--workers", type=int, default=2, help="local processes at once (default 2)")
+    c.add_argument("--backend", choices=["local", "ray"], default="local",
+                   help="local processes (default) or an existing Ray cluster")
+    c.add_argument("--address", help="Ray cluster address (default: RAY_ADDRESS or auto)")
+    c.add_argument("--out", default="runs/compare", help="output folder (default runs/compare)")
+    c.add_argument("--set", action="append", metavar="KEY.SUB=VALUE",
+                   help="override a config value for every member (repeatable)")
+    c.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    c.set_defaults(func=cmd_compare)
+
+    r = sub.add_parser("report", help="Figures 4-7 and results.md from a comparison folder")
+    r.add_argument("out", metavar="OUT_DIR")
+    r.add_argument("--figures", help="folder for the PNGs (default: OUT_DIR)")
+    r.set_defaults(func=cmd_report)
 
     g = sub.add_parser("layout", help="count and draw the training and test targets (Figure 2)")
     g.add_argument("config", nargs="?", help="YAML config or packaged name (default: paper)")

@@ -130,7 +130,7 @@ def test_checkpoint_of_another_shape_is_refused(tmp_path):
     with pytest.raises(ValueError, match="does not match"):
         other.load_state_dict(agent.state_dict())
     (tmp_path / "x.pt").write_bytes(b"not a checkpoint")
-    with pytest.raises(Exception):
+    with pytest.raises(ValueError, match="not an arm-reach agent"):
         load_agent(tmp_path / "x.pt")
     with pytest.raises(FileNotFoundError):
         load_agent(tmp_path / "missing.pt")

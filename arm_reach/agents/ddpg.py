@@ -130,7 +130,10 @@ def load_agent(path: str | Path, device: str = "cpu") -> tuple[DDPG, Config]:
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"agent file not found: {path}")
-    data = torch.load(path, map_location=device, weights_only=False)
+    try:
+        data = torch.load(path, map_location=device, weights_only=False)
+    except Exception as e:  # a truncated or foreign file
+        raise ValueError(f"{path}: not an arm-reach agent ({type(e).__name__}: {e})") from None
     if not isinstance(data, dict) or data.get("format") != CHECKPOINT_FORMAT:
         raise ValueError(f"{path}: not an arm-reach agent (expected format {CHECKPOINT_FORMAT})")
     config = from_dict(data["config"])

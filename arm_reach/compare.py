@@ -1,0 +1,98 @@
+"""A comparison: every (condition, seed) member is an ordinary `train` run in OUT/NAME.
+
+Members run in parallel on local processes (default) or as tasks on an existing Ray cluster.
+Rerunning the same comparison skips finished members and resumes killed ones.
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing as mp
+import time
+from collections.abc import Callable
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from pathlib import Path
+
+from arm_reach.config import Config, load_config
+
+log = logging.getLogger(__name__)
+
+CONDITIONS = ("baseline", "simplification")
+
+
+@dataclass(frozen=True)
+class Member:
+    name: str
+    config: Config
+
+    def status(self, out: Path) -> str:
+        d = out / self.name
+        if (d / "agent.pt").is_file():
+            return "done"
+        return "resume" if (d / "config.yaml").is_file() else "new"
+
+
+def members(config_source: str | Path, seeds: int, conditions: list[str],
+            overrides: list[str] = ()) -> list[Member]:
+    """One member per condition and seed 0..seeds-1; configs are checked before any work."""
+    bad = [c for c in conditions if c not in CONDITIONS]
+    if bad or not conditions:
+        raise ValueError(f"--conditions: allowed are {list(CONDITIONS)}, got {conditions}")
+    if seeds < 1:
+        raise ValueError(f"--seeds: must be >= 1, got {seeds}")
+    return [Member(f"{c}_seed{s}", load_config(config_source, [*overrides,
+                                                               f"curriculum.condition={c}",
+                                                               f"seed={s}"]))
+            for c in conditions for s in range(seeds)]
+
+
+def run_member(member: Member, out: Path) -> str:
+    """Train (or resume) one member into out/NAME; a finished member is left as it is."""
+    from arm_reach.training.run import train
+    status = member.status(out)
+    if status != "done":
+        train(member.config, out / member.name, resume=status == "resume")
+    return member.name
+
+
+def stories_done(out: Path, names: list[str]) -> int:
+    total = 0
+    for n in names:
+        path = out / n / "stories.csv"
+        if path.is_file():
+            total += max(0, len(path.read_text().splitlines()) - 1)
+    return total
+
+
+def run_local(todo: list[Member], out: Path, workers: int,
+              on_progress: Callable[[int, int], None] | None = None) -> None:
+    """Each member in its own process (spawned, so torch threads never cross a fork)."""
+    ctx = mp.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+        pending = {pool.submit(run_member, m, out) for m in todo}
+        done = 0
+        while pending:
+            finished, pending = wait(pending, timeout=2.0, return_when=FIRST_COMPLETED)
+            for f in finished:
+                f.result()  # re-raise a member's failure here
+                done += 1
+            if on_progress is not None:
+                on_progress(done, min(workers, len(pending)))
+
+
+def compare(todo: list[Member], out: Path, workers: int = 2, backend: str = "local",
+            address: str | None = None,
+            on_progress: Callable[[int, int], None] | None = None) -> float:
+    """Run every member that is not finished; returns the wall seconds it took."""
+    out.mkdir(parents=True, exist_ok=True)
+    t = time.perf_counter()
+    todo = [m for m in todo if m.status(out) != "done"]
+    if backend == "local":
+        run_local(todo, out, workers, on_progress)
+    elif backend == "ray":
+        from arm_reach.distributed import run_ray
+        run_ray(todo, out, address, on_progress)
+    else:
+        raise ValueError(f"--backend: allowed are 'local', 'ray', got {backend!r}")
+    return time.perf_counter() - t

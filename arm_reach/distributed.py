@@ -1,0 +1,83 @@
+"""The Ray backend of `compare`: each member is a task on an existing Ray cluster.
+
+A task trains into a scratch folder on whichever node runs it and returns the whole run
+directory as a tar archive, which is unpacked into OUT/NAME here. A member that was killed
+earlier travels with its partial run directory and resumes from its last story checkpoint.
+Ray is an optional extra: `pip install 'arm-reach[ray]'`.
+"""
+
+from __future__ import annotations
+
+import io
+import shutil
+import tarfile
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+
+INSTALL_HINT = ("--backend ray needs Ray: pip install 'arm-reach[ray]' (or pip install ray), "
+                "then start a cluster with `ray start --head` and let workers join it")
+
+
+def _pack(folder: Path) -> bytes:
+    buf = io.BytesIO()
+    with tarfile.open(fileobj=buf, mode="w:gz") as tar:
+        tar.add(folder, arcname=".")
+    return buf.getvalue()
+
+
+def _unpack(data: bytes, folder: Path) -> None:
+    """Unpack beside `folder`, then swap it in whole: a failure never leaves half a run."""
+    folder.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(dir=folder.parent, prefix=f".{folder.name}."))
+    try:
+        with tarfile.open(fileobj=io.BytesIO(data), mode="r:gz") as tar:
+            tar.extractall(tmp, filter="data")
+        if folder.exists():
+            shutil.rmtree(folder)
+        tmp.rename(folder)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+
+
+def train_packed(config_dict: dict, partial: bytes | None) -> bytes:
+    """Runs on a Ray worker: train (or resume) in a scratch folder, return it packed."""
+    import os
+    os.environ.setdefault("MUJOCO_GL", "disable")
+    from arm_reach.config import from_dict
+    from arm_reach.training.run import train
+    with tempfile.TemporaryDirectory(prefix="arm-reach-") as scratch:
+        run_dir = Path(scratch) / "run"
+        if partial is not None:
+            _unpack(partial, run_dir)
+        train(from_dict(config_dict), run_dir, resume=partial is not None)
+        return _pack(run_dir)
+
+
+def run_ray(todo: list, out: Path, address: str | None,
+            on_progress: Callable[[int, int], None] | None = None) -> None:
+    try:
+        import ray
+    except ImportError:
+        raise ValueError(INSTALL_HINT) from None
+    from arm_reach.config import to_dict
+
+    ray.init(address=address or "auto", log_to_driver=False)
+    try:
+        task = ray.remote(num_cpus=1)(train_packed)
+        refs = {}
+        for m in todo:
+            partial = _pack(out / m.name) if m.status(out) == "resume" else None
+            refs[task.remote(to_dict(m.config), partial)] = m
+        done = 0
+        pending = list(refs)
+        while pending:
+            ready, pending = ray.wait(pending, num_returns=1, timeout=2.0)
+            for ref in ready:
+                _unpack(ray.get(ref), out / refs[ref].name)
+                done += 1
+            if on_progress is not None:
+                on_progress(done, len(pending))
+    finally:
+        ray.shutdown()

@@ -1,0 +1,180 @@
+"""The paper's Figures 4 to 7 and a results table from a comparison's run directories.
+
+Every curve is the mean over seeds with a 95 % bootstrap interval (resampling seeds).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+from arm_reach.io import atomic_write_text, read_csv
+
+COLORS = {"baseline": "tab:gray", "simplification": "tab:blue"}
+_NAME = re.compile(r"^(?P<condition>[a-z_]+)_seed(?P<seed>\d+)$")
+
+
+def load_runs(out: Path) -> dict[str, list[dict]]:
+    """condition -> [{"seed", "dir", "stories", "episodes", "done"}] for each run in out/."""
+    runs: dict[str, list[dict]] = defaultdict(list)
+    for d in sorted(Path(out).iterdir()):
+        m = _NAME.match(d.name)
+        if not (m and (d / "stories.csv").is_file()):
+            continue
+        stories = read_csv(d / "stories.csv")
+        if not stories:
+            continue
+        runs[m["condition"]].append({
+            "seed": int(m["seed"]), "dir": d, "stories": stories,
+            "episodes": read_csv(d / "episodes.csv"), "done": (d / "agent.pt").is_file()})
+    if not runs:
+        raise FileNotFoundError(f"{out}: no run directories (CONDITION_seedN/stories.csv)")
+    return dict(runs)
+
+
+def bootstrap_ci(values: np.ndarray, rng: np.random.Generator, n: int = 2000,
+                 stat=np.mean) -> tuple[float, float]:
+    """95 % percentile interval of `stat` over resamples of `values` (NaNs dropped)."""
+    v = np.asarray(values, float)
+    v = v[np.isfinite(v)]
+    if len(v) == 0:
+        return math.nan, math.nan
+    if len(v) == 1:
+        return float(v[0]), float(v[0])
+    idx = rng.integers(0, len(v), (n, len(v)))
+    s = stat(v[idx], axis=1)
+    return float(np.percentile(s, 2.5)), float(np.percentile(s, 97.5))
+
+
+def ratio_ci(a: np.ndarray, b: np.ndarray, rng: np.random.Generator, n: int = 2000
+             ) -> tuple[float, float, float]:
+    """mean(a) / mean(b) with a 95 % interval, resampling each group independently."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    ra = a[rng.integers(0, len(a), (n, len(a)))].mean(1)
+    rb = b[rng.integers(0, len(b), (n, len(b)))].mean(1)
+    r = ra / rb
+    return float(a.mean() / b.mean()), float(np.percentile(r, 2.5)), float(np.percentile(r, 97.5))
+
+
+def _column(runs: list[dict], col: str) -> np.ndarray:
+    """(seeds, stories) of a stories.csv column; NaN where a run has no such story or value."""
+    n = max(len(r["stories"]) for r in runs)
+    m = np.full((len(runs), n), np.nan)
+    for i, r in enumerate(runs):
+        for j, row in enumerate(r["stories"]):
+            try:
+                m[i, j] = float(row[col])
+            except (TypeError, ValueError):
+                pass
+    return m
+
+
+def _plot_per_story(runs: dict, col: str, ylabel: str, title: str, path: Path,
+                    rng: np.random.Generator) -> None:
+    import matplotlib.pyplot as plt
+
+    from arm_reach.plots import save_figure
+    fig, ax = plt.subplots(figsize=(6.4, 4))
+    for cond, rs in sorted(runs.items()):
+        m = _column(rs, col)
+        x = np.arange(1, m.shape[1] + 1)
+        mean = np.array([_nanmean(m[:, j]) for j in range(m.shape[1])])
+        ci = np.array([bootstrap_ci(m[:, j], rng) for j in range(m.shape[1])])
+        ax.plot(x, mean, marker="o", ms=3, color=COLORS.get(cond), label=f"{cond} (n={len(rs)})")
+        ax.fill_between(x, ci[:, 0], ci[:, 1], color=COLORS.get(cond), alpha=0.2, lw=0)
+    ax.set_xlabel("story")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(frameon=False)
+    save_figure(fig, path)
+
+
+def _plot_target_size(runs: dict, story: int, path: Path) -> None:
+    """Figure 4: the target size over the episodes of one story, successes marked."""
+    import matplotlib.pyplot as plt
+
+    from arm_reach.plots import save_figure
+    fig, ax = plt.subplots(figsize=(6.4, 4))
+    for cond, rs in sorted(runs.items()):
+        r = min(rs, key=lambda r: r["seed"])
+        eps = [e for e in r["episodes"] if int(e["story"]) == story]
+        if not eps:
+            continue
+        x = np.array([int(e["episode"]) for e in eps])
+        size = np.array([float(e["target_size"]) for e in eps])
+        ok = np.array([e["success"] == "1" for e in eps])
+        ax.step(x, size, where="post", color=COLORS.get(cond), label=f"{cond} (seed {r['seed']})")
+        ax.plot(x[ok], size[ok], "o", ms=3, color=COLORS.get(cond), mfc="none")
+        fine = [int(e["episode"]) for e in eps if e["phase"] == "fine_tune"]
+        if fine:
+            ax.axvline(fine[0], color=COLORS.get(cond), ls=":", lw=1)
+    ax.set_xlabel(f"episode of story {story + 1}  (circles: success; dotted: fine-tune starts)")
+    ax.set_ylabel("target radius T_S (m)")
+    ax.set_title("Figure 4: target size adaptation")
+    ax.grid(alpha=0.3)
+    ax.legend(frameon=False)
+    save_figure(fig, path)
+
+
+def _nanmean(v: np.ndarray) -> float:
+    return float(np.nanmean(v)) if np.isfinite(v).any() else math.nan
+
+
+def _fmt_ci(mean: float, lo: float, hi: float, digits: int = 0) -> str:
+    if not math.isfinite(mean):
+        return "-"
+    return f"{mean:,.{digits}f} [{lo:,.{digits}f}, {hi:,.{digits}f}]"
+
+
+def report(out: Path, figures: Path | None = None, story_for_fig4: int = 0,
+           seed: int = 0) -> Path:
+    """Draw figure4..7.png and write results.md in `out` (figures in `figures` if given)."""
+    out = Path(out)
+    figures = Path(figures) if figures else out
+    runs = load_runs(out)
+    rng = np.random.default_rng(seed)
+    _plot_target_size(runs, story_for_fig4, figures / "figure4_target_size.png")
+    _plot_per_story(runs, "train_success", "success on training targets",
+                    "Figure 5: training-target success", figures / "figure5_train_success.png", rng)
+    _plot_per_story(runs, "test_success", "success on test targets",
+                    "Figure 6: test-target success", figures / "figure6_test_success.png", rng)
+    _plot_per_story(runs, "cum_steps", "cumulative learning steps",
+                    "Figure 7: cumulative learning steps", figures / "figure7_cum_steps.png", rng)
+
+    lines = ["| condition | runs (done) | stories | cumulative learning steps at the last story "
+             "| final train success | final test success | unsolved stories "
+             "| wall time per run (min) |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    last_cum = {}
+    for cond, rs in sorted(runs.items()):
+        n_st = min(len(r["stories"]) for r in rs)
+        cum = np.array([float(r["stories"][n_st - 1]["cum_steps"]) for r in rs])
+        last_cum[cond] = cum
+        tr = _column(rs, "train_success")[:, n_st - 1]
+        te = _column(rs, "test_success")[:, n_st - 1]
+        unsolved = np.array([sum(row["solved"] != "1" for row in r["stories"][:n_st])
+                             for r in rs], float)
+        wall = np.array([sum(float(row["wall_s"]) for row in r["stories"]) / 60 for r in rs])
+        lines.append(
+            f"| {cond} | {len(rs)} ({sum(r['done'] for r in rs)}) | {n_st} "
+            f"| {_fmt_ci(cum.mean(), *bootstrap_ci(cum, rng))} "
+            f"| {_fmt_ci(_nanmean(tr), *bootstrap_ci(tr, rng), 2)} "
+            f"| {_fmt_ci(_nanmean(te), *bootstrap_ci(te, rng), 2)} "
+            f"| {_fmt_ci(unsolved.mean(), *bootstrap_ci(unsolved, rng), 1)} "
+            f"| {_fmt_ci(wall.mean(), *bootstrap_ci(wall, rng), 1)} |")
+    text = ["# Comparison", "", f"Runs in `{out}`; mean over seeds with a 95 % bootstrap interval "
+            "(2,000 resamples of the seeds).", "", *lines, ""]
+    if {"baseline", "simplification"} <= set(last_cum):
+        r, lo, hi = ratio_ci(last_cum["simplification"], last_cum["baseline"], rng)
+        text += [f"Cumulative learning steps, simplification / baseline: **{r:.2f}** "
+                 f"[{lo:.2f}, {hi:.2f}] (the paper reports about 0.5).", ""]
+    text += ["Figures: `figure4_target_size.png`, `figure5_train_success.png`, "
+             "`figure6_test_success.png`, `figure7_cum_steps.png`.", ""]
+    path = out / "results.md"
+    atomic_write_text(path, "\n".join(text))
+    return path

@@ -1,0 +1,113 @@
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from arm_reach.cli import main
+from arm_reach.compare import members
+from arm_reach.io import read_csv
+from arm_reach.training.run import train
+
+FIGURES = ("figure4_target_size.png", "figure5_train_success.png", "figure6_test_success.png",
+           "figure7_cum_steps.png")
+TINY = ["--set", "story.count=1", "--set", "story.max_episodes=4"]
+
+
+def test_compare_local_then_rerun_skips_and_report(tmp_path, capsys):
+    out = tmp_path / "cmp"
+    assert main(["compare", "smoke", "--seeds", "2", "--out", str(out), "-q", *TINY]) == 0
+    names = sorted(p.name for p in out.iterdir() if p.is_dir())
+    assert names == ["baseline_seed0", "baseline_seed1", "simplification_seed0",
+                     "simplification_seed1"]
+    for n in names:
+        assert (out / n / "agent.pt").is_file()
+    sizes = {float(e["target_size"]) for e in read_csv(out / "baseline_seed0" / "episodes.csv")}
+    assert sizes == {0.04}  # the baseline never grows the target
+    for f in FIGURES:
+        assert (out / f).stat().st_size > 5000
+    text = (out / "results.md").read_text()
+    assert "simplification / baseline" in text and "| baseline | 2 (2) |" in text
+    # a rerun finds every member finished and trains nothing
+    stamp = (out / "baseline_seed0" / "agent.pt").stat().st_mtime_ns
+    capsys.readouterr()
+    assert main(["compare", "smoke", "--seeds", "2", "--out", str(out), "-q", *TINY]) == 0
+    assert (out / "baseline_seed0" / "agent.pt").stat().st_mtime_ns == stamp
+    assert main(["report", str(out)]) == 0
+
+
+def test_compare_resumes_a_killed_member(tmp_path):
+    over = ["story.count=3", "story.max_episodes=4"]
+    args = ["compare", "smoke", "--seeds", "1", "--conditions", "simplification", "-q",
+            *[a for o in over for a in ("--set", o)]]
+    ref = train(members("smoke", 1, ["simplification"], over)[0].config, tmp_path / "ref")
+    out = tmp_path / "cmp"
+    run = out / "simplification_seed0"
+    proc = subprocess.Popen([sys.executable, "-m", "arm_reach.cli", *args, "--out", str(out)],
+                            env={**os.environ, "MUJOCO_GL": "disable"}, start_new_session=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 300
+    while time.time() < deadline and not (run / "checkpoints" / "story_0000.pt").exists():
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)  # the command and its worker processes
+    proc.wait()
+    assert not (run / "agent.pt").exists()
+    assert main([*args, "--out", str(out)]) == 0
+    strip = lambda rows: [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]  # noqa
+    assert strip(read_csv(run / "stories.csv")) == strip(read_csv(ref / "stories.csv"))
+
+
+def test_compare_refuses_bad_arguments(capsys, tmp_path):
+    assert main(["compare", "smoke", "--conditions", "easy", "--out", str(tmp_path)]) == 2
+    assert "allowed are ['baseline', 'simplification']" in capsys.readouterr().err
+    assert main(["compare", "smoke", "--seeds", "0", "--out", str(tmp_path)]) == 2
+    assert main(["report", str(tmp_path / "empty")]) == 2
+    with pytest.raises(Exception, match="agent.bogus"):
+        members("smoke", 1, ["baseline"], ["agent.bogus=1"])
+
+
+def test_ray_backend_without_ray_says_how_to_install(monkeypatch, tmp_path):
+    from arm_reach import distributed
+    monkeypatch.setitem(sys.modules, "ray", None)  # import ray -> ImportError
+    with pytest.raises(ValueError, match=r"pip install 'arm-reach\[ray\]'"):
+        distributed.run_ray(members("smoke", 1, ["baseline"]), tmp_path, None)
+
+
+def _can_make_netns() -> bool:
+    return os.geteuid() == 0 and shutil.which("ip") is not None
+
+
+@pytest.mark.skipif(not _can_make_netns(), reason="needs root and iproute2 (CI runs as root)")
+def test_compare_through_a_real_ray_cluster(tmp_path):
+    """A real Ray head in a network namespace whose only address is 127.0.0.1."""
+    pytest.importorskip("ray")
+    ns = f"arm-reach-test-{os.getpid()}"
+    bindir = Path(sys.executable).parent
+    out = tmp_path / "cmp"
+    script = tmp_path / "ray.sh"
+    script.write_text(f"""
+set -eu
+export HOME={tmp_path}/home RAY_USAGE_STATS_ENABLED=0 MUJOCO_GL=disable
+mkdir -p "$HOME"
+ip link set lo up
+"{bindir}/ray" get-auth-token --generate > /dev/null
+"{bindir}/ray" start --head --node-ip-address=127.0.0.1 --port=6390 --num-cpus=2 \\
+    --disable-usage-stats --include-dashboard=false > "{tmp_path}/ray_start.log" 2>&1
+trap '"{bindir}/ray" stop --force > /dev/null 2>&1' EXIT
+"{sys.executable}" -m arm_reach.cli compare smoke --seeds 1 --out "{out}" --backend ray \\
+    --address 127.0.0.1:6390 -q --set story.count=1 --set story.max_episodes=4
+""")
+    subprocess.run(["ip", "netns", "add", ns], check=True)
+    try:
+        proc = subprocess.run(["ip", "netns", "exec", ns, "bash", str(script)],
+                              capture_output=True, text=True, timeout=600)
+        assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    finally:
+        subprocess.run(["ip", "netns", "del", ns], check=False)
+    for name in ("baseline_seed0", "simplification_seed0"):
+        assert (out / name / "agent.pt").is_file() and (out / name / "stories.csv").is_file()
+    assert (out / "results.md").is_file()
