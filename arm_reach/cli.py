@@ -76,6 +76,23 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_video(args: argparse.Namespace) -> int:
+    from arm_reach.render import probe_gl
+    probe_gl()  # before MuJoCo loads: a broken OpenGL gives one clear message
+    from arm_reach.video import curriculum_video, rollout_video
+    if args.curriculum:
+        if args.story is None:
+            raise ValueError("--curriculum needs --story K")
+        path, info = curriculum_video(Path(args.source), args.story, args.out, size=args.size,
+                                      camera=args.camera, frame_skip=args.frame_skip or 4)
+    else:
+        path, info = rollout_video(args.source, args.out, targets=args.targets,
+                                   episodes=args.episodes, size=args.size, camera=args.camera)
+    print(f"{path}: {info['episodes']} episodes, {info['reached']} reached, "
+          f"{info['frames']} frames")
+    return 0
+
+
 def cmd_layout(args: argparse.Namespace) -> int:
     from arm_reach.config import load_config
     from arm_reach.env import load_physics, target_layout
@@ -175,6 +192,24 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--figures", help="folder for the PNGs (default: OUT_DIR)")
     r.set_defaults(func=cmd_report)
 
+    v = sub.add_parser("video", help="render rollouts (or a story's curriculum) to MP4",
+                       description="Render noise-free rollouts of a trained agent offscreen "
+                       "(MUJOCO_GL=egl unless set) to an H.264 MP4 that plays in real time. "
+                       "With --curriculum, render the episodes recorded while training story K "
+                       "(config recording.stories) instead.")
+    v.add_argument("source", metavar="RUN_DIR_OR_AGENT",
+                   help="run directory, agent file, or shipped agent name")
+    v.add_argument("--out", help="MP4 path (default: videos/NAME.mp4)")
+    v.add_argument("--targets", default="8",
+                   help="train, test, all, or N targets spread over both (default 8)")
+    v.add_argument("--episodes", type=int, default=1, help="episodes per target (default 1)")
+    v.add_argument("--size", type=int, default=480, help="frame size in pixels, a multiple of 16")
+    v.add_argument("--camera", default="top", help="camera name in the MJCF (default top)")
+    v.add_argument("--curriculum", action="store_true", help="render recorded training episodes")
+    v.add_argument("--story", type=int, help="with --curriculum: the story (0-based)")
+    v.add_argument("--frame-skip", type=int, help="control steps per frame (curriculum: 4)")
+    v.set_defaults(func=cmd_video)
+
     g = sub.add_parser("layout", help="count and draw the training and test targets (Figure 2)")
     g.add_argument("config", nargs="?", help="YAML config or packaged name (default: paper)")
     g.add_argument("--set", action="append", metavar="KEY.SUB=VALUE", help="override a value")
@@ -189,11 +224,13 @@ def main(argv: list[str] | None = None) -> int:
     os.environ.setdefault("MUJOCO_GL", "egl" if args.command == "video" else "disable")
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
-    from arm_reach.agents import NonFiniteLossError
     from arm_reach.config import ConfigError
-    from arm_reach.training.run import RunExistsError
+    from arm_reach.errors import NonFiniteLossError, RenderError, RunExistsError
     try:
         return args.func(args)
+    except RenderError as e:
+        print(f"arm-reach {args.command}: error: {e}", file=sys.stderr)
+        return 4
     except (ConfigError, FileNotFoundError, RunExistsError, ValueError) as e:
         print(f"arm-reach {args.command}: error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT

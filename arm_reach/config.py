@@ -25,9 +25,9 @@ class ConfigError(ValueError):
 
 
 def _f(default: Any, help: str, lo: float | None = None, hi: float | None = None,
-       lo_open: bool = False) -> Any:
+       lo_open: bool = False, allow_empty: bool = False) -> Any:
     """A dataclass field with its help text and allowed range (checked by `_check`)."""
-    meta = {"help": help, "lo": lo, "hi": hi, "lo_open": lo_open}
+    meta = {"help": help, "lo": lo, "hi": hi, "lo_open": lo_open, "allow_empty": allow_empty}
     if isinstance(default, (list, tuple)):
         return field(default_factory=lambda: tuple(default), metadata=meta)
     return field(default=default, metadata=meta)
@@ -117,6 +117,13 @@ class EvaluationConfig:
 
 
 @dataclass(frozen=True)
+class RecordingConfig:
+    stories: tuple[int, ...] = _f((), "stories (0-based) whose episodes are recorded for "
+                                  "curriculum videos; [] records none", lo=0, allow_empty=True)
+    every: int = _f(10, "record every N-th episode of those stories", lo=1)
+
+
+@dataclass(frozen=True)
 class Config:
     seed: int = _f(0, "seed of the run: story order, start poses, noise, weights, sampling")
     torch_threads: int = _f(1, "torch intra-op threads (1 lets runs share cores)", lo=1)
@@ -129,6 +136,8 @@ class Config:
     agent: AgentConfig = field(default_factory=AgentConfig, metadata={"help": "DDPG"})
     evaluation: EvaluationConfig = field(default_factory=EvaluationConfig,
                                          metadata={"help": "evaluation after stories"})
+    recording: RecordingConfig = field(default_factory=RecordingConfig,
+                                       metadata={"help": "episodes recorded for videos"})
 
     def __post_init__(self) -> None:
         c = self.curriculum
@@ -170,8 +179,8 @@ def _convert(tp: Any, value: Any, key: str) -> Any:
             return None
         return _convert(next(a for a in args if a is not type(None)), value, key)
     if origin is tuple:
-        if not isinstance(value, (list, tuple)) or not value:
-            raise ConfigError(f"{key}: expected a non-empty {_type_name(tp)}, got {value!r}")
+        if not isinstance(value, (list, tuple)):
+            raise ConfigError(f"{key}: expected a {_type_name(tp)}, got {value!r}")
         inner = typing.get_args(tp)[0]
         return tuple(_convert(inner, v, f"{key}[{i}]") for i, v in enumerate(value))
     if tp is float and isinstance(value, (int, float)) and not isinstance(value, bool):
@@ -183,6 +192,8 @@ def _convert(tp: Any, value: Any, key: str) -> Any:
 
 def _check(f: dataclasses.Field, value: Any, key: str) -> None:
     lo, hi, lo_open = f.metadata.get("lo"), f.metadata.get("hi"), f.metadata.get("lo_open")
+    if isinstance(value, tuple) and not value and not f.metadata.get("allow_empty"):
+        raise ConfigError(f"{key}: must not be empty")
     for v in value if isinstance(value, tuple) else (value,):
         if v is None or isinstance(v, (str, bool)):
             continue

@@ -1,6 +1,6 @@
-# A reduced protocol: the paper's settings on the first 6 stories of the shuffled training
+# A reduced protocol: the paper's settings on the first 3 stories of the shuffled training
 # targets, each story capped at 400 episodes, so that a run finishes in minutes on one core.
 base: paper.yaml
 story:
-  count: 6
+  count: 3
   max_episodes: 400

@@ -32,7 +32,7 @@ def test_story_loop_phases_routing_and_fine_tune(monkeypatch):
     outcomes = iter([0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1])
     calls = []
 
-    def fake_episode(lr, size, to_main):
+    def fake_episode(lr, size, to_main, trace=None):
         calls.append((round(size, 9), to_main))
         return bool(next(outcomes)), 5
 
@@ -52,7 +52,7 @@ def test_story_loop_phases_routing_and_fine_tune(monkeypatch):
 
 def test_story_ends_unsolved_after_max_episodes(monkeypatch):
     cfg = load_config("smoke", ["story.max_episodes=7"])
-    monkeypatch.setattr(stories, "run_episode", lambda lr, size, to_main: (False, 3))
+    monkeypatch.setattr(stories, "run_episode", lambda lr, size, to_main, trace=None: (False, 3))
     result = stories.run_story(build_learner(cfg), 0, np.array([0.1, 0.0, 0.0]))
     assert (result.episodes, result.solved) == (7, False)
 
@@ -136,7 +136,8 @@ def test_resume_after_sigkill_gives_the_same_run(tmp_path):
 @pytest.mark.parametrize("override,needle", [
     ("agent.bogus=1", "agent.bogus: unknown key"),
     ("agent.gamma=1.5", "agent.gamma: must be >= 0 and <= 1"),
-    ("agent.hidden=big", "agent.hidden: expected a non-empty list of int"),
+    ("agent.hidden=big", "agent.hidden: expected a list of int"),
+    ("agent.hidden=[]", "agent.hidden: must not be empty"),
     ("curriculum.condition=easy", "curriculum.condition: allowed are 'simplification'"),
     ("curriculum.s_max=0.001", "curriculum.s_max: must be >= curriculum.s_min"),
     ("story.max_episodes=0", "story.max_episodes: must be >= 1"),

@@ -16,14 +16,11 @@ import torch
 from arm_reach.agents import losses
 from arm_reach.agents.networks import MLP, backward, forward, init_mlp
 from arm_reach.config import AgentConfig, Config, from_dict, to_dict
+from arm_reach.errors import NonFiniteLossError
 from arm_reach.io import atomic_torch_save
 
 CHECKPOINT_FORMAT = "arm-reach-agent/1"
 _NETS = ("actor", "critic", "actor_target", "critic_target")
-
-
-class NonFiniteLossError(RuntimeError):
-    """A loss became NaN or infinite: the run stops; the last good checkpoint stays."""
 
 
 def _copy(net: MLP) -> MLP:

@@ -7,6 +7,7 @@ run_dir/
   stories.csv          one row per story
   checkpoint.pt        everything needed to resume after the last finished story
   checkpoints/story_NNNN.pt   the agent after each story
+  recordings/story_NNNN.npz   joint trajectories of recorded episodes (config `recording`)
   agent.pt             the final agent (written when the run is complete)
   metrics.json         the final evaluation
 """
@@ -27,9 +28,11 @@ from arm_reach.agents import DDPG
 from arm_reach.agents.ddpg import save_agent
 from arm_reach.config import Config, ConfigError, dump_config, from_dict
 from arm_reach.env import make_env, target_layout
+from arm_reach.errors import RunExistsError
 from arm_reach.io import atomic_torch_save, atomic_write_text, read_csv, write_csv
 from arm_reach.memory import ReplayMemory
 from arm_reach.training.evaluation import Evaluator
+from arm_reach.training.recording import save_traces
 from arm_reach.training.stories import Learner, run_story
 
 log = logging.getLogger(__name__)
@@ -39,10 +42,6 @@ EPISODE_COLUMNS = ["story", "episode", "target_size", "success", "steps", "phase
 STORY_COLUMNS = ["story", "target_index", "target_x", "target_y", "target_z", "episodes",
                  "steps", "cum_steps", "solved", "train_success", "test_success",
                  "train_steps", "test_steps", "main_memory", "local_memory", "wall_s"]
-
-
-class RunExistsError(FileExistsError):
-    pass
 
 
 def _seeds(seed: int) -> dict[str, int]:
@@ -153,6 +152,8 @@ def train(config: Config, run_dir: Path, resume: bool = False,
                "main_memory": len(learner.main), "local_memory": len(learner.local),
                "wall_s": round(time.perf_counter() - t0, 3)}
         stories.append(row)
+        if result.traces:
+            save_traces(run_dir / "recordings" / f"story_{story:04d}.npz", result.traces)
         write_csv(run_dir / "episodes.csv", EPISODE_COLUMNS, episodes)
         write_csv(run_dir / "stories.csv", STORY_COLUMNS, stories)
         atomic_torch_save(run_dir / "checkpoints" / f"story_{story:04d}.pt",

@@ -6,7 +6,7 @@ controller with S_max = S_min, so all its episodes run at S_min and reach both m
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -15,6 +15,7 @@ from arm_reach.config import Config
 from arm_reach.curriculum import TargetSizeController
 from arm_reach.env import ReachEnvironment
 from arm_reach.memory import ReplayMemory
+from arm_reach.training.recording import EpisodeTrace
 
 
 @dataclass
@@ -37,11 +38,15 @@ class Learner:
         return a.sigma_start + frac * (a.sigma_end - a.sigma_start)
 
 
-def run_episode(learner: Learner, size: float, to_main: bool) -> tuple[bool, int]:
-    """One episode at target size `size`, learning after every step. Returns (success, steps)."""
+def run_episode(learner: Learner, size: float, to_main: bool,
+                trace: EpisodeTrace | None = None) -> tuple[bool, int]:
+    """One episode at target size `size`, learning after every step. Returns (success, steps).
+    With `trace`, the joint angles after every step are recorded into it."""
     env, agent, cfg = learner.env, learner.agent, learner.config.agent
     env.task.target_size = size
     obs = env.reset().observation["observation"]
+    if trace is not None:
+        trace.qpos.append(env.physics.data.qpos.copy())
     sigma = learner.sigma()
     n_act = agent.action_dim
     steps, success = 0, False
@@ -57,6 +62,8 @@ def run_episode(learner: Learner, size: float, to_main: bool) -> tuple[bool, int
             agent.update(learner.local.sample(cfg.batch_size, learner.sample_rng))
         steps += 1
         obs = next_obs
+        if trace is not None:
+            trace.qpos.append(env.physics.data.qpos.copy())
         if ts.last():
             success = terminal
             break
@@ -70,11 +77,15 @@ class StoryResult:
     episodes: int
     steps: int
     solved: bool
+    traces: list[EpisodeTrace] = field(default_factory=list)
 
 
 def run_story(learner: Learner, story: int, target: np.ndarray,
               on_episode: Callable[[dict], None] | None = None) -> StoryResult:
     """One story: a fixed target position, episodes until the fine-tune phase ends."""
+    rec = learner.config.recording
+    recording = story in rec.stories
+    traces: list[EpisodeTrace] = []
     learner.env.task.target_position = target  # assign a new position to the target
     learner.local.copy_from(learner.main)  # replace the local memory by the main memory
     controller = TargetSizeController(learner.config.curriculum, learner.config.story)
@@ -83,12 +94,20 @@ def run_story(learner: Learner, story: int, target: np.ndarray,
         phase = controller.phase
         size = controller.next_size()  # eq. 2: init / grow / shrink / fine-tune
         noise = learner.sigma()
-        success, n = run_episode(learner, size, to_main=controller.at_min())
+        trace = None
+        if recording and controller.episode % rec.every == 0:
+            trace = EpisodeTrace(target_position=np.array(target, float), target_size=size)
+        success, n = run_episode(learner, size, to_main=controller.at_min(), trace=trace)
         controller.record(success)
         steps += n
+        if trace is not None:
+            trace.success = success
+            trace.caption = (f"story {story + 1}, episode {controller.episode}: {phase}, "
+                             f"T_S {size:.3f} m, {'reached' if success else 'not reached'}")
+            traces.append(trace)
         if on_episode is not None:
             on_episode({"story": story, "episode": controller.episode - 1,
                         "target_size": round(size, 9), "success": int(success), "steps": n,
                         "phase": phase, "cum_steps": learner.cum_steps,
                         "noise": round(noise, 9)})
-    return StoryResult(controller.episode, steps, controller.solved)
+    return StoryResult(controller.episode, steps, controller.solved, traces)

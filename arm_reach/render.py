@@ -1,0 +1,133 @@
+"""Rollout videos, rendered offscreen (EGL by default) to H.264 MP4 with imageio-ffmpeg.
+
+The only module that needs OpenGL. Episodes are first recorded as joint trajectories (cheap,
+no rendering: `EpisodeTrace`), then replayed kinematically and drawn. The target is drawn at
+the radius that was scored, red while it is being sought and green once reached. One frame per
+`frame_skip` control steps at 1 / (control period x frame_skip) frames per second: real time.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from arm_reach.errors import RenderError
+from arm_reach.training.recording import EpisodeTrace
+
+SEEKING = np.array([0.9, 0.1, 0.1, 0.55], np.float32)
+REACHED = np.array([0.1, 0.85, 0.2, 0.8], np.float32)
+
+GL_HELP = {
+    "egl": "Debian: apt-get install libegl1 libgl1 libegl-mesa0 (Mesa's software EGL works "
+           "without a GPU)",
+    "osmesa": "Debian: apt-get install libosmesa6",
+    "glfw": "GLFW needs a display; for headless rendering use MUJOCO_GL=egl",
+}
+
+
+def rollout(env, agent, target: np.ndarray, size: float, caption: str = "") -> EpisodeTrace:
+    """One noise-free episode of `agent` from the env's next start pose, recorded."""
+    env.task.target_position, env.task.target_size = target, size
+    ts = env.reset()
+    trace = EpisodeTrace(qpos=[env.physics.data.qpos.copy()],
+                         target_position=np.array(target, float), target_size=size,
+                         caption=caption)
+    while not ts.last():
+        ts = env.step(agent.act(ts.observation["observation"]))
+        trace.qpos.append(env.physics.data.qpos.copy())
+    trace.success = ts.discount == 0.0
+    return trace
+
+
+def _gl_backend() -> str:
+    return os.environ.get("MUJOCO_GL", "").lower() or "glfw"
+
+
+def _disabled(backend: str) -> bool:
+    return backend in ("disable", "disabled", "off", "false", "0")
+
+
+def probe_gl() -> None:
+    """Make (and drop) a tiny OpenGL context, before anything else loads MuJoCo: a broken GL
+    stack then gives one clear `RenderError` instead of a traceback from deep in an import."""
+    backend = _gl_backend()
+    if _disabled(backend):
+        raise RenderError("rendering needs OpenGL but MUJOCO_GL is set to "
+                          f"{os.environ.get('MUJOCO_GL')!r}; set MUJOCO_GL=egl (or leave it "
+                          "unset: `arm-reach video` then uses egl)")
+    try:
+        import mujoco
+        ctx = mujoco.GLContext(16, 16)
+        ctx.make_current()
+        ctx.free()
+    except Exception as e:  # the GL loaders fail in many ways: ImportError, OSError, ...
+        raise RenderError(f"no OpenGL context could be made with MUJOCO_GL={backend} "
+                          f"({type(e).__name__}: {e}). {GL_HELP.get(backend, GL_HELP['egl'])}"
+                          ) from None
+
+
+def make_renderer(model, size: int):
+    """A `mujoco.Renderer`, or a `RenderError` that names the backend and the fix."""
+    if size % 16 or size < 16:
+        raise ValueError(f"--size: must be a positive multiple of 16, got {size}")
+    probe_gl()
+    import mujoco
+    model.vis.global_.offwidth = max(model.vis.global_.offwidth, size)
+    model.vis.global_.offheight = max(model.vis.global_.offheight, size)
+    return mujoco.Renderer(model, size, size)
+
+
+def _caption(frame: np.ndarray, text: str) -> np.ndarray:
+    if not text:
+        return frame
+    from PIL import Image, ImageDraw  # pillow comes with matplotlib
+    img = Image.fromarray(frame)
+    ImageDraw.Draw(img).text((8, 6), text, fill=(20, 20, 20))
+    return np.asarray(img)
+
+
+def render_traces(physics, traces: list[EpisodeTrace], path: Path, size: int = 480,
+                  camera: str = "top", frame_skip: int = 1, hold_s: float = 0.3,
+                  control_timestep: float = 0.01) -> int:
+    """Draw `traces` into one MP4 at `path` (written whole or not at all); returns frames."""
+    import imageio.v2 as imageio
+    import mujoco
+
+    model, data = physics.model.ptr, physics.data.ptr
+    renderer = make_renderer(model, size)
+    target_site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "target")
+    fps = 1.0 / (control_timestep * frame_skip)
+    hold = int(round(hold_s * fps))
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".mp4")
+    os.close(fd)
+    frames = 0
+    try:
+        with imageio.get_writer(tmp, format="FFMPEG", mode="I", fps=fps, codec="libx264",
+                                quality=7, macro_block_size=16, pixelformat="yuv420p") as w:
+            for tr in traces:
+                physics.set_target(tr.target_position, tr.target_size)
+                n = len(tr.qpos) - 1  # steps; qpos[0] is the start pose
+                steps = list(range(frame_skip, n + 1, frame_skip))
+                if not steps or steps[-1] != n:
+                    steps.append(n)  # the final state is always drawn
+                for i in steps:
+                    last = i == n
+                    model.site_rgba[target_site] = REACHED if tr.success and last else SEEKING
+                    data.qpos[:] = tr.qpos[i]
+                    mujoco.mj_forward(model, data)
+                    renderer.update_scene(data, camera=camera)
+                    frame = _caption(renderer.render(), tr.caption)
+                    for _ in range(1 + (hold if last else 0)):
+                        w.append_data(frame)
+                        frames += 1
+        os.replace(tmp, path)
+    finally:
+        Path(tmp).unlink(missing_ok=True)
+        renderer.close()
+        model.site_rgba[target_site] = SEEKING
+    return frames

@@ -1,0 +1,47 @@
+"""Cheap recordings of training episodes (joint angles per step, the target), for videos
+rendered afterwards: recording needs no OpenGL and costs one small copy per step."""
+
+from __future__ import annotations
+
+import io
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from arm_reach.io import atomic_write_bytes
+
+
+@dataclass
+class EpisodeTrace:
+    """What is needed to redraw an episode: joint angles after every step, the target."""
+    qpos: list[np.ndarray] = field(default_factory=list)
+    target_position: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    target_size: float = 0.01
+    success: bool = False
+    caption: str = ""
+
+    def to_arrays(self) -> dict:
+        return {"qpos": np.array(self.qpos), "target_position": self.target_position,
+                "target_size": self.target_size, "success": self.success,
+                "caption": self.caption}
+
+
+def save_traces(path: Path, traces: list[EpisodeTrace]) -> None:
+    buf = io.BytesIO()
+    arrays = {}
+    for i, t in enumerate(traces):
+        for k, v in t.to_arrays().items():
+            arrays[f"{i}/{k}"] = np.asarray(v)
+    np.savez_compressed(buf, n=len(traces), **arrays)
+    atomic_write_bytes(path, buf.getvalue())
+
+
+def load_traces(path: Path) -> list[EpisodeTrace]:
+    with np.load(path) as z:
+        return [EpisodeTrace(qpos=list(z[f"{i}/qpos"]), target_position=z[f"{i}/target_position"],
+                             target_size=float(z[f"{i}/target_size"]),
+                             success=bool(z[f"{i}/success"]), caption=str(z[f"{i}/caption"]))
+                for i in range(int(z["n"]))]
+
+

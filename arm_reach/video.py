@@ -1,0 +1,74 @@
+"""`arm-reach video`: evaluation rollouts of a trained agent, or a story's curriculum, as MP4."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from arm_reach.agents import load_agent
+from arm_reach.env import CONTROL_TIMESTEP, load_physics, make_env, target_layout
+from arm_reach.render import render_traces, rollout
+from arm_reach.training.evaluate import resolve_agent
+from arm_reach.training.recording import load_traces
+
+
+def pick_targets(train: np.ndarray, test: np.ndarray, which: str) -> list[tuple[str, np.ndarray]]:
+    """'train', 'test', 'all', or N: N targets spread evenly over train + test."""
+    named = [("train", t) for t in train] + [("test", t) for t in test]
+    if which == "train":
+        return named[:len(train)]
+    if which == "test":
+        return named[len(train):]
+    if which == "all":
+        return named
+    try:
+        n = int(which)
+    except ValueError:
+        raise ValueError(f"--targets: allowed are train, test, all or a count, got {which!r}"
+                         ) from None
+    if not 1 <= n <= len(named):
+        raise ValueError(f"--targets: a count must be 1..{len(named)}, got {n}")
+    return [named[i] for i in np.linspace(0, len(named) - 1, n).round().astype(int)]
+
+
+def rollout_video(source: str, out: Path | None, targets: str = "8", episodes: int = 1,
+                  size: int = 480, camera: str = "top", seed: int = 0) -> tuple[Path, dict]:
+    """Noise-free rollouts at S_min from seeded start poses; returns the path and a summary."""
+    agent_path = resolve_agent(source)
+    agent, config = load_agent(agent_path)
+    train, test = target_layout(load_physics(config.env.arm), config.layout)
+    env = make_env(config.env.arm, seed=seed, config=config.env)
+    s_min = config.curriculum.s_min
+    traces = []
+    for kind, target in pick_targets(train, test, targets):
+        for k in range(episodes):
+            traces.append(rollout(env, agent, target, s_min))
+            t = traces[-1]
+            outcome = f"reached in {len(t.qpos) - 1} steps" if t.success else "not reached"
+            t.caption = (f"{kind} target r={np.linalg.norm(target[:2]):.3f} m, "
+                         f"episode {k + 1}: {outcome}")
+    out = Path(out) if out else Path("videos") / f"{agent_path.parent.name}.mp4"
+    frames = render_traces(env.physics, traces, out, size=size, camera=camera,
+                           control_timestep=CONTROL_TIMESTEP)
+    return out, {"episodes": len(traces), "reached": sum(t.success for t in traces),
+                 "frames": frames}
+
+
+def curriculum_video(run_dir: Path, story: int, out: Path | None, size: int = 480,
+                     camera: str = "top", frame_skip: int = 4) -> tuple[Path, dict]:
+    """The episodes recorded during training in story `story`, target growing and shrinking."""
+    from arm_reach.training.run import load_run_config
+    run_dir = Path(run_dir)
+    config = load_run_config(run_dir)
+    path = run_dir / "recordings" / f"story_{story:04d}.npz"
+    if not path.is_file():
+        have = sorted(p.stem for p in (run_dir / "recordings").glob("story_*.npz"))
+        raise FileNotFoundError(f"{path}: no recording of story {story}; recorded: {have or 'none'}"
+                                " (config: recording.stories, recording.every)")
+    traces = load_traces(path)
+    out = Path(out) if out else Path("videos") / f"{run_dir.name}_story{story}.mp4"
+    frames = render_traces(load_physics(config.env.arm), traces, out, size=size, camera=camera,
+                           frame_skip=frame_skip, control_timestep=CONTROL_TIMESTEP)
+    return out, {"episodes": len(traces), "reached": sum(t.success for t in traces),
+                 "frames": frames}

@@ -1,0 +1,137 @@
+"""Rendering tests: each runs in a subprocess with MUJOCO_GL=egl (the rest of the suite runs
+with OpenGL disabled). Skipped where no EGL context can be made."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from arm_reach.cli import main
+
+ENV_EGL = {**os.environ, "MUJOCO_GL": "egl"}
+
+
+def _egl_works() -> bool:
+    code = "import mujoco; c = mujoco.GLContext(16, 16); c.make_current(); c.free()"
+    return subprocess.run([sys.executable, "-c", code], env=ENV_EGL,
+                          capture_output=True).returncode == 0
+
+
+needs_egl = pytest.mark.skipif(not _egl_works(), reason="no EGL context on this machine")
+
+
+def run_py(code: str) -> dict:
+    out = subprocess.run([sys.executable, "-c", code], env=ENV_EGL, capture_output=True,
+                         text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-3000:]
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+@pytest.fixture(scope="module")
+def smoke_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("run") / "run"
+    assert main(["train", "smoke", "--out", str(out), "-q", "--set", "story.count=1",
+                 "--set", "recording.stories=[0]", "--set", "recording.every=4"]) == 0
+    return out
+
+
+@needs_egl
+def test_video_mp4_written_and_read_back(smoke_run, tmp_path):
+    mp4 = tmp_path / "v.mp4"
+    proc = subprocess.run([sys.executable, "-m", "arm_reach.cli", "video", str(smoke_run),
+                           "--out", str(mp4), "--targets", "2", "--size", "160"],
+                          env=ENV_EGL, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    info = run_py(f"""
+import json, numpy as np
+import imageio.v2 as imageio
+r = imageio.get_reader({str(mp4)!r})
+meta = r.get_meta_data()
+fr = [f for f in r]
+print(json.dumps({{"n": len(fr), "shape": list(fr[0].shape), "fps": meta["fps"],
+                   "std": float(np.std(fr[len(fr) // 2])), "codec": meta.get("codec")}}))
+""")
+    assert info["shape"] == [160, 160, 3] and info["fps"] == pytest.approx(100)
+    assert info["codec"] == "h264"
+    assert info["std"] > 5  # not a blank frame
+    # 2 episodes of at most 100 steps (smoke), one frame per step, 0.3 s held at each end
+    assert 2 * 30 < info["n"] <= 2 * (100 + 30)
+
+
+@needs_egl
+def test_target_pixel_area_grows_with_its_size():
+    res = run_py("""
+import json, numpy as np, mujoco
+from arm_reach.env import load_physics
+from arm_reach.render import make_renderer, SEEKING
+p = load_physics("arm_2dof")
+r = make_renderer(p.model.ptr, 240)
+areas = []
+for size in (0.01, 0.02, 0.04):
+    p.set_target(np.array([0.0, -0.15, 0.0]), size)
+    p.forward()
+    r.update_scene(p.data.ptr, camera="top")
+    img = r.render().astype(int)
+    red = (img[..., 0] > 150) & (img[..., 1] < 110) & (img[..., 2] < 110)
+    areas.append(int(red.sum()))
+print(json.dumps(areas))
+""")
+    assert 0 < res[0] < res[1] < res[2]
+    assert res[2] / res[1] == pytest.approx(4, rel=0.35)  # area ~ radius^2
+
+
+@needs_egl
+def test_recorded_training_episode_renders_one_frame_per_step(smoke_run, tmp_path):
+    res = run_py(f"""
+import json
+from arm_reach.env import load_physics
+from arm_reach.render import render_traces
+from arm_reach.training.recording import load_traces
+traces = load_traces({str(smoke_run / "recordings" / "story_0000.npz")!r})
+n = render_traces(load_physics("arm_2dof"), traces[:1], {str(tmp_path / "c.mp4")!r},
+                  size=96, hold_s=0.0)
+import imageio.v2 as imageio
+print(json.dumps({{"frames": n, "steps": len(traces[0].qpos) - 1,
+                   "read": imageio.get_reader({str(tmp_path / "c.mp4")!r}).count_frames()}}))
+""")
+    assert res["frames"] == res["steps"] == res["read"]
+
+
+def test_curriculum_recording_is_written_during_training(smoke_run):
+    from arm_reach.io import read_csv
+    from arm_reach.training.recording import load_traces
+    traces = load_traces(smoke_run / "recordings" / "story_0000.npz")
+    episodes = [e for e in read_csv(smoke_run / "episodes.csv") if e["story"] == "0"]
+    assert len(traces) == len(range(0, len(episodes), 4))
+    for k, tr in enumerate(traces):
+        e = episodes[4 * k]
+        assert len(tr.qpos) == int(e["steps"]) + 1  # the start pose, then one per step
+        assert tr.target_size == pytest.approx(float(e["target_size"]))
+        assert tr.success == (e["success"] == "1")
+        assert np.all(np.isfinite(np.array(tr.qpos)))
+
+
+@pytest.mark.parametrize("env", [{"MUJOCO_GL": "egl",
+                                  "__EGL_VENDOR_LIBRARY_FILENAMES": "/nonexistent.json",
+                                  "EGL_PLATFORM": "device"},
+                                 {"MUJOCO_GL": "disable"}])
+def test_no_opengl_gives_one_message_and_no_file(smoke_run, tmp_path, env):
+    mp4 = tmp_path / "none.mp4"
+    proc = subprocess.run([sys.executable, "-m", "arm_reach.cli", "video", str(smoke_run),
+                           "--out", str(mp4)], env={**os.environ, **env}, capture_output=True,
+                          text=True, timeout=300)
+    assert proc.returncode == 4
+    assert "MUJOCO_GL" in proc.stderr and "Traceback" not in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1
+    assert list(tmp_path.iterdir()) == []  # no partial MP4, no temporary file
+
+
+def test_size_must_be_a_multiple_of_16(smoke_run, tmp_path, capsys):
+    from arm_reach.render import make_renderer
+    with pytest.raises(ValueError, match="multiple of 16"):
+        make_renderer(None, 100)
+    assert not Path(tmp_path / "x.mp4").exists()
