@@ -20,8 +20,8 @@ def data_dir(name: str) -> Path:
 
 
 def asset_names() -> list[str]:
-    """Names of the arms that ship with the package (MJCF files in assets/)."""
-    return sorted(p.stem for p in data_dir("assets").glob("*.xml"))
+    """Names of the arms that ship with the package: MJCF files in assets/, built arms."""
+    return sorted([p.stem for p in data_dir("assets").glob("*.xml")] + ["jaco"])
 
 
 def resolve_arm(arm: str | Path) -> Path:

@@ -5,7 +5,8 @@ os.environ.setdefault("MUJOCO_GL", "disable")  # only rendering tests need OpenG
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
-ARMS = ["arm_2dof"]
+ARMS = ["arm_2dof", "arm_6dof", "jaco"]
+ARM_CONFIGS = {"arm_2dof": "paper", "arm_6dof": "arm_6dof", "jaco": "jaco"}
 
 
 @pytest.fixture(params=ARMS)
@@ -33,3 +34,28 @@ def servo_to(env, q_goal: np.ndarray, max_steps: int = 2000):
         yield ts
         if ts.last():
             return
+
+
+def ik(physics, target: np.ndarray, seed: int = 0, restarts: int = 8,
+       tol: float = 1e-3) -> np.ndarray | None:
+    """Damped least-squares inverse kinematics of the fingertip position, within the joint
+    ranges; None if no restart converges. Works on any arm that follows the conventions."""
+    import mujoco
+    m, d = physics.model.ptr, physics.data.ptr
+    site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "fingertip")
+    dofs = m.jnt_dofadr[m.actuator_trnid[:, 0]]
+    ranges = physics.joint_ranges()
+    rng = np.random.default_rng(seed)
+    jac = np.zeros((3, m.nv))
+    for _ in range(restarts):
+        q = rng.uniform(ranges[:, 0], ranges[:, 1])
+        for _ in range(300):
+            physics.set_pose(q)
+            err = target - physics.fingertip_position()
+            if np.linalg.norm(err) < tol:
+                return q
+            mujoco.mj_jacSite(m, d, jac, None, site)
+            j = jac[:, dofs]
+            q = np.clip(q + j.T @ np.linalg.solve(j @ j.T + 1e-4 * np.eye(3), err),
+                        ranges[:, 0], ranges[:, 1])
+    return None

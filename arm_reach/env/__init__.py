@@ -22,7 +22,12 @@ __all__ = ["ArmPhysics", "ReachEnvironment", "ReachTask", "load_physics", "make_
 
 
 def load_physics(arm: str | Path) -> ArmPhysics:
-    """An arm name in assets/ or a path to an MJCF file -> its `ArmPhysics`."""
+    """An arm name (an MJCF file in assets/, or a built arm such as "jaco") or a path to an
+    MJCF file -> its `ArmPhysics`."""
+    from arm_reach.env import arms
+    if str(arm) in arms.BUILDERS:
+        xml, assets = arms.build_xml(str(arm))
+        return ArmPhysics.from_xml_string(xml, assets=assets)
     return ArmPhysics.from_xml_path(str(resolve_arm(arm)))
 
 
