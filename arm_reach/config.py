@@ -73,9 +73,10 @@ class CurriculumConfig:
     performance_threshold: float = _f(0.9, "P_thr: MAS above which the target shrinks", lo=0, hi=1)
     window: int = _f(20, "episodes in the moving average of success (MAS)", lo=1)
     s_min: float = _f(0.01, "minimum (true) target radius, metres", lo=0, lo_open=True)
-    s_max: float = _f(0.04, "maximum target radius, metres", lo=0, lo_open=True)
-    delta_plus: float = _f(0.004, "growth per episode while failing, metres", lo=0)
-    delta_minus: float = _f(0.002, "shrink per episode while succeeding, metres", lo=0)
+    s_max: float = _f(0.06, "maximum target radius, metres (swept: docs/RESULTS.md)", lo=0,
+                      lo_open=True)
+    delta_plus: float = _f(0.006, "growth per episode while failing, metres", lo=0)
+    delta_minus: float = _f(0.003, "shrink per episode while succeeding, metres", lo=0)
 
 
 @dataclass(frozen=True)

@@ -171,3 +171,10 @@ def test_model_without_conventions_is_refused(tmp_path):
                     "<actuator><position joint='j'/></actuator></mujoco>")
     with pytest.raises(ValueError, match="lacks the (site|body)"):
         arm_reach.make_env(path).reset()
+
+
+def test_a_target_covering_the_workspace_is_refused_not_looped_on():
+    env = arm_reach.make_env("arm_2dof", seed=0)
+    env.task.target_position, env.task.target_size = np.zeros(3), 0.5
+    with pytest.raises(ValueError, match="whole workspace"):
+        env.reset()

@@ -27,6 +27,9 @@ def target_features(offset: np.ndarray, reach: float, frame: str) -> np.ndarray:
     return np.stack([np.sin(az), np.cos(az), np.sin(el), np.cos(el), r / reach], axis=-1)
 
 
+MAX_START_DRAWS = 1000  # start poses drawn before a too-large target is refused
+
+
 class ReachTask(base.Task):
     """Reach a target whose position and radius are plain attributes applied at `reset()`.
 
@@ -54,10 +57,14 @@ class ReachTask(base.Task):
     def initialize_episode(self, physics: ArmPhysics) -> None:
         physics.set_target(np.asarray(self.target_position, float), float(self.target_size))
         ranges = physics.joint_ranges()
-        while True:
+        for _ in range(MAX_START_DRAWS):
             physics.set_pose(self.random.uniform(ranges[:, 0], ranges[:, 1]))
             if not physics.reached():
                 break
+        else:
+            raise ValueError(f"target_size {self.target_size} at {self.target_position}: the "
+                             f"fingertip started inside the target in {MAX_START_DRAWS} draws; "
+                             "the target covers (nearly) the whole workspace")
         super().initialize_episode(physics)
 
     def before_step(self, action, physics: ArmPhysics) -> None:

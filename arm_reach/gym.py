@@ -1,0 +1,81 @@
+"""A Gymnasium face over the same dm_control task, so other libraries can train on it.
+
+    import gymnasium as gym, arm_reach.gym
+    env = gym.make("ArmReach-v0", arm="arm_2dof", target=[0.1, 0.05, 0.0])   # a fixed target
+    env = gym.make("ArmReach-v0", arm="arm_2dof", targets="train")           # the layout
+
+Reaching the target is `terminated`; the time limit is `truncated` (it is not terminal).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium
+import numpy as np
+from gymnasium import spaces
+
+from arm_reach.config import EnvConfig, LayoutConfig, load_config
+from arm_reach.env import make_env, target_layout
+
+
+class ArmReachEnv(gymnasium.Env):
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 100}
+
+    def __init__(self, arm: str = "arm_2dof", target: Any = None, targets: str = "train",
+                 target_size: float | None = None, config: str | None = None,
+                 max_steps: int | None = None, render_mode: str | None = None):
+        cfg = load_config(config) if config else load_config({"env": {"arm": arm}})
+        env_cfg = cfg.env if max_steps is None else EnvConfig(
+            **{**cfg.env.__dict__, "max_steps": max_steps})
+        self._env = make_env(arm, seed=0, config=env_cfg)
+        physics = self._env.physics
+        if target is not None:
+            self._targets = np.asarray(target, float).reshape(1, 3)
+        else:
+            train, test = target_layout(physics, cfg.layout if config else LayoutConfig())
+            if targets not in ("train", "test"):
+                raise ValueError(f"targets: allowed are 'train', 'test', got {targets!r}")
+            self._targets = train if targets == "train" else test
+        self._size = cfg.curriculum.s_min if target_size is None else float(target_size)
+        n_obs = self._env.observation_spec()["observation"].shape[0]
+        n_act = self._env.action_spec().shape[0]
+        self.observation_space = spaces.Box(-np.inf, np.inf, (n_obs,), np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, (n_act,), np.float32)
+        self.render_mode = render_mode
+        self._renderer = None
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        if seed is not None:
+            self._env.task.reseed(seed)
+        i = int(self.np_random.integers(len(self._targets)))
+        self._env.task.target_position = self._targets[i]
+        self._env.task.target_size = self._size
+        ts = self._env.reset()
+        return ts.observation["observation"].astype(np.float32), {"target_index": i}
+
+    def step(self, action):
+        ts = self._env.step(np.asarray(action, float))
+        terminated = bool(ts.last() and ts.discount == 0.0)
+        truncated = bool(ts.last() and not terminated)
+        obs = ts.observation["observation"].astype(np.float32)
+        return obs, float(ts.reward), terminated, truncated, {"is_success": terminated}
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        from arm_reach.render import make_renderer
+        if self._renderer is None:
+            self._renderer = make_renderer(self._env.physics.model.ptr, 480)
+        self._renderer.update_scene(self._env.physics.data.ptr, camera="top")
+        return self._renderer.render()
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+
+if "ArmReach-v0" not in gymnasium.registry:
+    gymnasium.register(id="ArmReach-v0", entry_point="arm_reach.gym:ArmReachEnv")

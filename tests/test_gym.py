@@ -1,0 +1,48 @@
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import arm_reach.gym  # noqa: F401  (registers ArmReach-v0)
+
+
+@pytest.mark.parametrize("kwargs", [{"target": [0.1, 0.05, 0.0]}, {"targets": "train"},
+                                    {"arm": "arm_6dof", "config": "arm_6dof"}])
+def test_passes_gymnasium_env_checker(kwargs):
+    from gymnasium.utils.env_checker import check_env
+    env = gym.make("ArmReach-v0", **kwargs)
+    check_env(env.unwrapped, skip_render_check=True)
+
+
+def test_reach_terminates_and_time_limit_truncates():
+    env = gym.make("ArmReach-v0", target=[5.0, 0.0, 0.0], max_steps=30)
+    env.reset(seed=0)
+    for _ in range(30):
+        _, r, term, trunc, _ = env.step(env.action_space.sample())
+        assert r == pytest.approx(-0.001)
+    assert (term, trunc) == (False, True)
+    env = gym.make("ArmReach-v0", target=[0.2, 0.0, 0.0], target_size=0.02)  # arm stretched
+    obs, _ = env.reset(seed=1)
+    for _ in range(800):  # a proportional controller toward q = 0, read from the observation
+        q = np.arctan2(obs[[0, 2]], obs[[1, 3]])
+        obs, r, term, trunc, info = env.step(np.clip(-np.rad2deg(q), -1, 1).astype(np.float32))
+        if term or trunc:
+            break
+    assert (r, term, trunc, info["is_success"]) == (10.0, True, False, True)
+
+
+def test_same_seed_same_start():
+    env = gym.make("ArmReach-v0")
+    a, _ = env.reset(seed=4)
+    b, _ = env.reset(seed=4)
+    np.testing.assert_array_equal(a, b)
+
+
+def test_stable_baselines3_ddpg_trains_on_it():
+    sb3 = pytest.importorskip("stable_baselines3")
+    env = gym.make("ArmReach-v0", targets="train", max_steps=100)
+    model = sb3.DDPG("MlpPolicy", env, learning_starts=64, batch_size=64, seed=0,
+                     policy_kwargs={"net_arch": [32]}, verbose=0)
+    model.learn(total_timesteps=300)
+    assert model.num_timesteps == 300
+    action, _ = model.predict(env.reset(seed=0)[0], deterministic=True)
+    assert env.action_space.contains(action)
