@@ -9,11 +9,13 @@ from __future__ import annotations
 from pathlib import Path
 
 _PACKAGE = Path(__file__).resolve().parent
+_IN_WHEEL = {"assets": "assets", "configs": "configs", "agents": "shipped_agents"}
 
 
 def data_dir(name: str) -> Path:
-    """The folder `name` ("assets" or "configs") in the wheel or, failing that, the checkout."""
-    for candidate in (_PACKAGE / name, _PACKAGE.parent / name):
+    """The folder `name` ("assets", "configs" or "agents") in the wheel or, failing that, the
+    checkout (see pyproject.toml: the wheel carries agents/ as arm_reach/shipped_agents)."""
+    for candidate in (_PACKAGE / _IN_WHEEL[name], _PACKAGE.parent / name):
         if candidate.is_dir():
             return candidate
     raise FileNotFoundError(f"arm_reach data folder {name!r} not found beside {_PACKAGE}")

@@ -1,0 +1,66 @@
+"""Learning steps per second: arm-reach's training loop against Stable-Baselines3's DDPG on
+the same task (SB3 through the Gymnasium face ArmReach-v0), the same networks, batch 64, one
+update per environment step, one torch thread each, in one run on one machine.
+
+    MUJOCO_GL=disable python bench/speed.py [--steps 3000] [--hidden 400] [--hidden 400,400]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+
+os.environ.setdefault("MUJOCO_GL", "disable")
+
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+
+
+def arm_reach_rate(hidden: list[int], steps: int) -> float:
+    from arm_reach.config import load_config
+    from arm_reach.training.run import build_learner
+    from arm_reach.training.stories import run_episode
+    learner = build_learner(load_config("paper", [f"agent.hidden={hidden}",
+                                                  "memory.capacity=100000"]))
+    learner.env.task.target_position = np.array([5.0, 0.0, 0.0])  # full 800-step episodes
+    run_episode(learner, 0.01, to_main=True)  # warm up past the first batch
+    done, t = 0, time.perf_counter()
+    while done < steps:
+        done += run_episode(learner, 0.01, to_main=True)[1]
+    return done / (time.perf_counter() - t)
+
+
+def sb3_rate(hidden: list[int], steps: int) -> float:
+    import gymnasium as gym
+    from stable_baselines3 import DDPG
+
+    import arm_reach.gym  # noqa: F401
+    env = gym.make("ArmReach-v0", target=[5.0, 0.0, 0.0])
+    model = DDPG("MlpPolicy", env, learning_starts=64, batch_size=64, train_freq=1,
+                 gradient_steps=1, buffer_size=100000, seed=0, verbose=0,
+                 policy_kwargs={"net_arch": hidden})
+    model.learn(total_timesteps=800)  # warm up
+    t = time.perf_counter()
+    model.learn(total_timesteps=steps, reset_num_timesteps=False)
+    return steps / (time.perf_counter() - t)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("--steps", type=int, default=3000)
+    p.add_argument("--hidden", action="append", help="comma-separated widths (repeatable)")
+    args = p.parse_args()
+    torch.set_num_threads(1)
+    print(f"machine: {platform.machine()}, {os.cpu_count()} cores, torch {torch.__version__}, "
+          f"1 torch thread, batch 64, one update per step, {args.steps} timed steps")
+    print(f"{'hidden':<12} {'arm-reach steps/s':>18} {'SB3 DDPG steps/s':>17} {'ratio':>6}")
+    for h in args.hidden or ["400", "400,400"]:
+        hidden = [int(x) for x in h.split(",")]
+        ours, theirs = arm_reach_rate(hidden, args.steps), sb3_rate(hidden, args.steps)
+        print(f"{str(hidden):<12} {ours:>18.0f} {theirs:>17.0f} {ours / theirs:>6.2f}")
+
+
+if __name__ == "__main__":
+    main()
