@@ -78,6 +78,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 def cmd_video(args: argparse.Namespace) -> int:
     from arm_reach.render import probe_gl
+    for name in ("episodes", "frame_skip"):
+        if getattr(args, name) is not None and getattr(args, name) < 1:
+            raise ValueError(f"--{name.replace('_', '-')}: must be >= 1, got {getattr(args, name)}")
     probe_gl()  # before MuJoCo loads: a broken OpenGL gives one clear message
     from arm_reach.video import curriculum_video, rollout_video
     if args.curriculum:
@@ -87,7 +90,8 @@ def cmd_video(args: argparse.Namespace) -> int:
                                       camera=args.camera, frame_skip=args.frame_skip or 4)
     else:
         path, info = rollout_video(args.source, args.out, targets=args.targets,
-                                   episodes=args.episodes, size=args.size, camera=args.camera)
+                                   episodes=args.episodes, size=args.size, camera=args.camera,
+                                   frame_skip=args.frame_skip or 1)
     print(f"{path}: {info['episodes']} episodes, {info['reached']} reached, "
           f"{info['frames']} frames")
     return 0

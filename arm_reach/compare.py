@@ -75,7 +75,11 @@ def run_local(todo: list[Member], out: Path, workers: int,
         while pending:
             finished, pending = wait(pending, timeout=2.0, return_when=FIRST_COMPLETED)
             for f in finished:
-                f.result()  # re-raise a member's failure here
+                if f.exception() is not None:  # stop the others now, not hours later
+                    for p in pending:
+                        p.cancel()
+                    pool.shutdown(wait=False, cancel_futures=True)
+                    raise f.exception()
                 done += 1
             if on_progress is not None:
                 on_progress(done, min(workers, len(pending)))

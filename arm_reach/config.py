@@ -112,7 +112,7 @@ class AgentConfig:
 @dataclass(frozen=True)
 class EvaluationConfig:
     every: int = _f(1, "evaluate after every N stories (and after the last); 0: never", lo=0)
-    seed: int = _f(12345, "seed of the fixed start poses used by every evaluation")
+    seed: int = _f(12345, "seed of the fixed start poses used by every evaluation", lo=0)
     train: bool = _f(True, "evaluate on all training targets")
     test: bool = _f(True, "evaluate on all test targets")
 
@@ -126,7 +126,8 @@ class RecordingConfig:
 
 @dataclass(frozen=True)
 class Config:
-    seed: int = _f(0, "seed of the run: story order, start poses, noise, weights, sampling")
+    seed: int = _f(0, "seed of the run: story order, start poses, noise, weights, sampling",
+                   lo=0)
     torch_threads: int = _f(1, "torch intra-op threads (1 lets runs share cores)", lo=1)
     env: EnvConfig = field(default_factory=EnvConfig, metadata={"help": "arm and task"})
     layout: LayoutConfig = field(default_factory=LayoutConfig, metadata={"help": "targets"})
@@ -145,6 +146,18 @@ class Config:
         if c.s_max < c.s_min:
             raise ConfigError(f"curriculum.s_max: must be >= curriculum.s_min ({c.s_min}), "
                               f"got {c.s_max}")
+        n_train = len(self.layout.train.radii) * self.layout.train.azimuths * len(
+            self.layout.train.elevations_deg)
+        if self.story.count is not None and self.story.count > n_train:
+            raise ConfigError(f"story.count: must be <= the {n_train} training targets of "
+                              f"layout.train (or null), got {self.story.count}")
+        n_stories = self.story.count or n_train
+        late = [s for s in self.recording.stories if s >= n_stories]
+        if late:
+            raise ConfigError(f"recording.stories: stories are 0..{n_stories - 1}, got {late}")
+        if self.agent.batch_size > self.memory.capacity:
+            raise ConfigError(f"agent.batch_size: must be <= memory.capacity "
+                              f"({self.memory.capacity}), got {self.agent.batch_size}")
         a = self.agent
         if a.device != "cpu" and not a.device.startswith("cuda"):
             raise ConfigError(f"agent.device: allowed are 'cpu', 'cuda' or 'cuda:N', "

@@ -3,6 +3,8 @@
 A task trains into a scratch folder on whichever node runs it and returns the whole run
 directory as a tar archive, which is unpacked into OUT/NAME here. A member that was killed
 earlier travels with its partial run directory and resumes from its last story checkpoint.
+A member's progress comes back when its task ends: if the driver or a worker dies mid-run,
+that member starts again from what OUT/NAME held (rerun the command).
 Ray is an optional extra: `pip install 'arm-reach[ray]'`.
 """
 
@@ -70,14 +72,19 @@ def run_ray(todo: list, out: Path, address: str | None,
         for m in todo:
             partial = _pack(out / m.name) if m.status(out) == "resume" else None
             refs[task.remote(to_dict(m.config), partial)] = m
-        done = 0
+        done, failed = 0, []
         pending = list(refs)
         while pending:
             ready, pending = ray.wait(pending, num_returns=1, timeout=2.0)
             for ref in ready:
-                _unpack(ray.get(ref), out / refs[ref].name)
-                done += 1
+                try:
+                    _unpack(ray.get(ref), out / refs[ref].name)
+                    done += 1
+                except Exception as e:  # keep the others; report every failure at the end
+                    failed.append(f"{refs[ref].name}: {type(e).__name__}: {e}")
             if on_progress is not None:
                 on_progress(done, len(pending))
+        if failed:
+            raise RuntimeError("Ray members failed (rerun to retry them): " + "; ".join(failed))
     finally:
         ray.shutdown()

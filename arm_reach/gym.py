@@ -26,6 +26,7 @@ class ArmReachEnv(gymnasium.Env):
                  target_size: float | None = None, config: str | None = None,
                  max_steps: int | None = None, render_mode: str | None = None):
         cfg = load_config(config) if config else load_config({"env": {"arm": arm}})
+        arm = cfg.env.arm
         env_cfg = cfg.env if max_steps is None else EnvConfig(
             **{**cfg.env.__dict__, "max_steps": max_steps})
         self._env = make_env(arm, seed=0, config=env_cfg)

@@ -72,6 +72,10 @@ class ReplayMemory:
         if d["capacity"] != self.capacity:
             raise ValueError(f"memory.capacity: checkpoint has {d['capacity']}, "
                              f"config has {self.capacity}")
+        for f in self._FIELDS:
+            if d[f].shape[1:] != getattr(self, f).shape[1:]:
+                raise ValueError(f"memory field {f!r}: checkpoint holds shape {d[f].shape[1:]}, "
+                                 f"this arm needs {getattr(self, f).shape[1:]}")
         self.pos, self.size = d["pos"], d["size"]
         for f in self._FIELDS:
             getattr(self, f)[:self.size] = d[f]

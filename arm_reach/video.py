@@ -33,7 +33,8 @@ def pick_targets(train: np.ndarray, test: np.ndarray, which: str) -> list[tuple[
 
 
 def rollout_video(source: str, out: Path | None, targets: str = "8", episodes: int = 1,
-                  size: int = 480, camera: str = "top", seed: int = 0) -> tuple[Path, dict]:
+                  size: int = 480, camera: str = "top", seed: int = 0,
+                  frame_skip: int = 1) -> tuple[Path, dict]:
     """Noise-free rollouts at S_min from seeded start poses; returns the path and a summary."""
     agent_path = resolve_agent(source)
     agent, config = load_agent(agent_path)
@@ -50,7 +51,7 @@ def rollout_video(source: str, out: Path | None, targets: str = "8", episodes: i
                          f"episode {k + 1}: {outcome}")
     out = Path(out) if out else Path("videos") / f"{agent_path.parent.name}.mp4"
     frames = render_traces(env.physics, traces, out, size=size, camera=camera,
-                           control_timestep=CONTROL_TIMESTEP)
+                           frame_skip=frame_skip, control_timestep=CONTROL_TIMESTEP)
     return out, {"episodes": len(traces), "reached": sum(t.success for t in traces),
                  "frames": frames}
 

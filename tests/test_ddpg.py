@@ -29,6 +29,8 @@ def test_critic_target_hand_computed_terminal_vs_truncated():
 def test_losses_hand_computed():
     assert losses.critic_loss(torch.tensor([1.0, 3.0]), torch.tensor([0.0, 1.0])) == 2.5
     assert losses.actor_loss(torch.tensor([1.0, 3.0])) == -2.0
+    per_member = losses.critic_loss(torch.tensor([[1.0, 3.0], [0.0, 0.0]]), torch.zeros(2, 2))
+    torch.testing.assert_close(per_member, torch.tensor([5.0, 0.0]))
 
 
 @pytest.mark.parametrize("tau,expect", [(0.0, 0.0), (1.0, 1.0), (0.25, 0.25)])
@@ -82,12 +84,21 @@ def test_update_matches_an_autograd_reference():
     mine_c, mine_a = agent.update(b)
     assert mine_c[0] == pytest.approx(c_loss.item(), rel=1e-5)
     assert mine_a[0] == pytest.approx(a_loss.item(), rel=1e-5)
-    torch.testing.assert_close(agent.actor.weights[0][0].T, actor[0].weight.detach())
-    torch.testing.assert_close(agent.critic.weights[1][0].T, critic[2].weight.detach())
-    # the target moved a tenth of the way to the updated critic
-    t0 = critic_t[2].weight.detach()
-    torch.testing.assert_close(agent.critic_target.weights[1][0].T,
-                               t0 + 0.1 * (critic[2].weight.detach() - t0))
+    def same(net, ref, ref_before=None):
+        for k, layer in enumerate((ref[0], ref[2])):
+            w, b = layer.weight.detach(), layer.bias.detach()
+            if ref_before is not None:  # a target network moved a tenth of the way
+                w0, b0 = ref_before[k]
+                w, b = w0 + 0.1 * (w - w0), b0 + 0.1 * (b - b0)
+            torch.testing.assert_close(net.weights[k][0].T, w)
+            torch.testing.assert_close(net.biases[k][0, 0], b)
+
+    same(agent.actor, actor)
+    same(agent.critic, critic)
+    same(agent.actor_target, actor, [(layer.weight.detach(), layer.bias.detach())
+                                     for layer in (actor_t[0], actor_t[2])])
+    same(agent.critic_target, critic, [(layer.weight.detach(), layer.bias.detach())
+                                       for layer in (critic_t[0], critic_t[2])])
 
 
 def test_members_learn_independently():

@@ -6,11 +6,13 @@ import arm_reach.gym  # noqa: F401  (registers ArmReach-v0)
 
 
 @pytest.mark.parametrize("kwargs", [{"target": [0.1, 0.05, 0.0]}, {"targets": "train"},
-                                    {"arm": "arm_6dof", "config": "arm_6dof"}])
+                                    {"config": "arm_6dof"}])
 def test_passes_gymnasium_env_checker(kwargs):
     from gymnasium.utils.env_checker import check_env
     env = gym.make("ArmReach-v0", **kwargs)
     check_env(env.unwrapped, skip_render_check=True)
+    if "config" in kwargs:  # the config's arm, its layout and its sizes
+        assert env.action_space.shape == (6,) and env.observation_space.shape == (17,)
 
 
 def test_reach_terminates_and_time_limit_truncates():

@@ -5,7 +5,6 @@ import json
 import os
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -130,8 +129,7 @@ def test_no_opengl_gives_one_message_and_no_file(smoke_run, tmp_path, env):
     assert list(tmp_path.iterdir()) == []  # no partial MP4, no temporary file
 
 
-def test_size_must_be_a_multiple_of_16(smoke_run, tmp_path, capsys):
+def test_size_must_be_a_multiple_of_16():
     from arm_reach.render import make_renderer
     with pytest.raises(ValueError, match="multiple of 16"):
         make_renderer(None, 100)
-    assert not Path(tmp_path / "x.mp4").exists()

@@ -190,3 +190,70 @@ def test_packaged_configs_compose():
         load_config(name)
     assert Path(__file__).parent.parent.joinpath("configs", "baseline.yaml").read_text().count(
         "\n") < 6  # a composition, not a copy
+
+
+def test_each_story_starts_from_the_main_memory_and_learns_from_the_local(monkeypatch):
+    from arm_reach.memory import ReplayMemory
+    learner = build_learner(load_config("smoke", ["story.max_episodes=2"]))
+    learner.main.add(np.ones(7), np.zeros(2), 1.0, np.ones(7), False)  # main: one transition
+    for _ in range(5):
+        learner.local.add(np.zeros(7), np.zeros(2), 0.0, np.zeros(7), False)  # stale local
+    sampled_from = set()
+    real_sample = ReplayMemory.sample
+
+    def spy(self, n, rng):
+        sampled_from.add("local" if self is learner.local else "main")
+        return real_sample(self, n, rng)
+
+    monkeypatch.setattr(ReplayMemory, "sample", spy)
+    copies = []
+    real_copy = ReplayMemory.copy_from
+    monkeypatch.setattr(ReplayMemory, "copy_from", lambda self, other: (
+        copies.append((self is learner.local, other is learner.main)), real_copy(self, other)))
+    learner.env.task.target_position = np.array([0.5, 0.5, 0.0])
+    stories.run_story(learner, 0, np.array([0.5, 0.5, 0.0]))
+    assert copies == [(True, True)]  # R_L <- R_M, once, at the story start
+    assert sampled_from == {"local"}
+    # the stale local transitions are gone: local = main's one + this story's transitions
+    assert len(learner.local) == 1 + learner.cum_steps
+    assert float(learner.local.reward[0]) == 1.0
+
+
+def test_resume_of_a_finished_run_changes_nothing_and_a_changed_config_is_refused(tmp_path):
+    from arm_reach.config import ConfigError
+    run = train(SMOKE, tmp_path / "run")
+    before = (run / "metrics.json").read_text()
+    assert train(SMOKE, run, resume=True) == run
+    assert (run / "metrics.json").read_text() == before
+    with pytest.raises(ConfigError, match="differs"):
+        train(load_config("smoke", ["agent.gamma=0.5"]), run, resume=True)
+
+
+def test_resume_killed_after_the_last_checkpoint_keeps_the_final_evaluation(tmp_path):
+    run = train(SMOKE, tmp_path / "run")
+    before = json.loads((run / "metrics.json").read_text())
+    (run / "agent.pt").unlink()  # as if killed between checkpoint.pt and agent.pt
+    (run / "metrics.json").unlink()
+    train(SMOKE, run, resume=True)
+    after = json.loads((run / "metrics.json").read_text())
+    assert after["train_success"] == before["train_success"]
+    assert after["cum_steps"] == before["cum_steps"]
+
+
+def test_story_checkpoints_are_loadable_agents(tmp_path):
+    from arm_reach.agents import load_agent
+    run = train(SMOKE, tmp_path / "run")
+    agent, config = load_agent(run / "checkpoints" / "story_0000.pt")
+    assert config == SMOKE and agent.act(np.zeros(7)).shape == (2,)
+
+
+@pytest.mark.parametrize("override,needle", [
+    ("story.count=73", "story.count: must be <= the 72 training targets"),
+    ("agent.batch_size=6000", "agent.batch_size: must be <= memory.capacity"),
+    ("recording.stories=[5]", "recording.stories: stories are 0..1"),
+    ("seed=-1", "seed: must be >= 0"),
+])
+def test_impossible_configs_are_refused(override, needle):
+    from arm_reach.config import ConfigError
+    with pytest.raises(ConfigError, match=needle.replace("[", r"\[")):
+        load_config("smoke", [override])

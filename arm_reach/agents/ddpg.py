@@ -87,8 +87,8 @@ class DDPG:
 
         losses.soft_update(self.actor_target.params(), self.actor.params(), cfg.tau)
         losses.soft_update(self.critic_target.params(), self.critic.params(), cfg.tau)
-        c_loss = (err * err).mean(-1)
-        a_loss = -q_pi.squeeze(-1).mean(-1)
+        c_loss = losses.critic_loss(q.squeeze(-1), y)  # the gradients above are of these
+        a_loss = losses.actor_loss(q_pi.squeeze(-1))
         if not bool(torch.isfinite(c_loss).all() & torch.isfinite(a_loss).all()):
             raise NonFiniteLossError(f"non-finite loss (critic {c_loss.tolist()}, "
                                      f"actor {a_loss.tolist()})")

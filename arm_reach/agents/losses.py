@@ -12,12 +12,13 @@ def critic_target(reward: torch.Tensor, terminal: torch.Tensor, next_q: torch.Te
 
 
 def critic_loss(q: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
-    return torch.mean((q - y) ** 2)
+    """Mean squared TD error over the batch (the last axis): one value per member."""
+    return torch.mean((q - y) ** 2, dim=-1)
 
 
 def actor_loss(q_of_policy: torch.Tensor) -> torch.Tensor:
-    """Ascend Q(s, mu(s)): minimise its negative mean."""
-    return -q_of_policy.mean()
+    """Ascend Q(s, mu(s)): minimise its negative mean over the batch (the last axis)."""
+    return -q_of_policy.mean(dim=-1)
 
 
 @torch.no_grad()

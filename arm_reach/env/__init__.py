@@ -38,6 +38,9 @@ def make_env(arm: str | Path = "arm_2dof", seed: int | None = 0,
     config = config or EnvConfig(arm=str(arm))
     physics = load_physics(arm)
     n_sub = round(CONTROL_TIMESTEP / physics.timestep())
+    if n_sub < 1 or abs(n_sub * physics.timestep() - CONTROL_TIMESTEP) > 1e-9:
+        raise ValueError(f"{arm}: <option timestep> {physics.timestep()} must divide the control "
+                         f"period {CONTROL_TIMESTEP} s (e.g. 0.002 or 0.005)")
     task = ReachTask(config, random=np.random.RandomState(seed))
     env = ReachEnvironment(physics, task, n_sub_steps=n_sub,
                            time_limit=config.max_steps * physics.timestep() * n_sub)

@@ -45,7 +45,6 @@ def jaco() -> mjcf.RootElement:
     # the fingertip: 6 cm beyond the wrist site, along the tool axis (-z of the last link)
     add_conventions(model, base="b_base", tip_body="b_6", tip_pos=[0, 0, -0.06], reach=1.05,
                     kp={"joint_1": 5000, "joint_2": 5000, "joint_3": 5000, "default": 2500})
-    # the shipped joint ranges of joints 2 and 3 are centred on pi; the servos start there
     return model
 
 

@@ -51,7 +51,11 @@ def evaluate_agent(source: str | Path, out: str | Path | None = None) -> dict:
     agent, config = load_agent(path)
     train, test = target_layout(load_physics(config.env.arm), config.layout)
     result = Evaluator(config, {"train": train, "test": test}).run(agent)
-    out = Path(out) if out else path.with_name(path.stem + "_evaluation.json")
+    if out is None:  # beside the agent, unless it lies inside the installed package
+        name = f"{path.stem}_evaluation.json"
+        package = Path(__file__).resolve().parents[1]
+        out = Path(name) if package in path.resolve().parents else path.with_name(name)
+    out = Path(out)
     clean = {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in result.items()}
     atomic_write_text(out, json.dumps({"agent": str(path), **clean}, indent=2) + "\n")
     return {**result, "table": _table(result), "path": out}

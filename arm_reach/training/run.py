@@ -51,6 +51,9 @@ def _seeds(seed: int) -> dict[str, int]:
 
 
 def build_learner(config: Config) -> Learner:
+    if config.agent.device.startswith("cuda") and not torch.cuda.is_available():
+        raise ConfigError(f"agent.device: {config.agent.device!r} but this torch has no CUDA "
+                          "device; allowed here: 'cpu'")
     seeds = _seeds(config.seed)
     env = make_env(config.env.arm, seed=seeds["env"], config=config.env)
     obs_dim = env.observation_spec()["observation"].shape[0]
@@ -112,15 +115,23 @@ def train(config: Config, run_dir: Path, resume: bool = False,
             if getattr(config.evaluation, k)}
     evaluator = Evaluator(config, sets) if config.evaluation.every and sets else None
 
-    episodes, stories, start, wall0 = [], [], 0, 0.0
+    episodes, stories, start, wall0, final = [], [], 0, 0.0, {}
     ckpt = run_dir / "checkpoint.pt"
     if resume:
         if load_run_config(run_dir) != config:
             raise ConfigError(f"{run_dir}/config.yaml differs from the config given to resume")
+        if (run_dir / "agent.pt").is_file():
+            log.info("%s is finished; nothing to resume", run_dir)
+            return run_dir
         if ckpt.is_file():
-            state = torch.load(ckpt, weights_only=False)
+            try:
+                state = torch.load(ckpt, map_location=config.agent.device, weights_only=False)
+            except Exception as e:
+                raise ValueError(f"{ckpt}: not a readable checkpoint ({type(e).__name__}: {e})"
+                                 ) from None
             _restore(learner, state)
             start, wall0 = state["next_story"], state["wall_s"]
+            final = state.get("final_eval", {})
             keep = lambda rows: [r for r in rows if int(r["story"]) < start]  # noqa: E731
             episodes = keep(read_csv(run_dir / "episodes.csv"))
             stories = keep(read_csv(run_dir / "stories.csv"))
@@ -131,7 +142,6 @@ def train(config: Config, run_dir: Path, resume: bool = False,
         run_dir.mkdir(parents=True, exist_ok=True)
         atomic_write_text(run_dir / "config.yaml", dump_config(config))
 
-    final: dict = {}
     t_run = time.perf_counter() - wall0
     for story in range(start, len(order)):
         t0 = time.perf_counter()
@@ -156,9 +166,10 @@ def train(config: Config, run_dir: Path, resume: bool = False,
             save_traces(run_dir / "recordings" / f"story_{story:04d}.npz", result.traces)
         write_csv(run_dir / "episodes.csv", EPISODE_COLUMNS, episodes)
         write_csv(run_dir / "stories.csv", STORY_COLUMNS, stories)
-        atomic_torch_save(run_dir / "checkpoints" / f"story_{story:04d}.pt",
-                          learner.agent.state_dict())
-        atomic_torch_save(ckpt, _state(learner, story + 1, time.perf_counter() - t_run))
+        save_agent(run_dir / "checkpoints" / f"story_{story:04d}.pt", learner.agent, config,
+                   {"story": story, **{k: _json_safe(v) for k, v in ev.items()}})
+        atomic_torch_save(ckpt, {**_state(learner, story + 1, time.perf_counter() - t_run),
+                                 "final_eval": final})
         if on_story is not None:
             on_story(row)
 
