@@ -8,12 +8,14 @@ M = 1, just (B, ...). A checkpoint carries the config needed to rebuild it.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
 import torch
 
 from arm_reach.agents import losses
+from arm_reach.agents.adam import FusedAdam
 from arm_reach.agents.networks import MLP, backward, forward, init_mlp
 from arm_reach.config import AgentConfig, Config, from_dict, to_dict
 from arm_reach.errors import NonFiniteLossError
@@ -38,9 +40,8 @@ class DDPG:
         self.actor = init_mlp([obs_dim, *hidden, action_dim], members, True, g, self.device)
         self.critic = init_mlp([obs_dim + action_dim, *hidden, 1], members, False, g, self.device)
         self.actor_target, self.critic_target = _copy(self.actor), _copy(self.critic)
-        fused = {"fused": True} if self.device.type in ("cpu", "cuda") else {}
-        self.actor_opt = torch.optim.Adam(self.actor.params(), lr=config.actor_lr, **fused)
-        self.critic_opt = torch.optim.Adam(self.critic.params(), lr=config.critic_lr, **fused)
+        self.actor_opt = FusedAdam(self.actor.params(), lr=config.actor_lr)
+        self.critic_opt = FusedAdam(self.critic.params(), lr=config.critic_lr)
 
     def _tensor(self, x: np.ndarray, ndim: int) -> torch.Tensor:
         """A batch array on the device, with the member axis first (added when M = 1)."""
@@ -71,9 +72,7 @@ class DDPG:
         q, cache = forward(self.critic, torch.cat([obs, action], -1))
         err = q.squeeze(-1) - y
         grads, _ = backward(self.critic, cache, q, (2.0 / n) * err.unsqueeze(-1))
-        for p, g_ in zip(self.critic.params(), grads):
-            p.grad = g_
-        self.critic_opt.step()
+        self.critic_opt.step(grads)
 
         # actor: ascend Q(s, mu(s)) through the updated critic
         a, a_cache = forward(self.actor, obs)
@@ -81,15 +80,13 @@ class DDPG:
         _, dx = backward(self.critic, c_cache, q_pi, torch.full_like(q_pi, -1.0 / n),
                          need_params=False, need_input=True)
         grads, _ = backward(self.actor, a_cache, a, dx[..., self.obs_dim:])
-        for p, g_ in zip(self.actor.params(), grads):
-            p.grad = g_
-        self.actor_opt.step()
+        self.actor_opt.step(grads)
 
         losses.soft_update(self.actor_target.params(), self.actor.params(), cfg.tau)
         losses.soft_update(self.critic_target.params(), self.critic.params(), cfg.tau)
         c_loss = losses.critic_loss(q.squeeze(-1), y)  # the gradients above are of these
         a_loss = losses.actor_loss(q_pi.squeeze(-1))
-        if not bool(torch.isfinite(c_loss).all() & torch.isfinite(a_loss).all()):
+        if not math.isfinite(float((c_loss + a_loss).sum())):  # NaN and inf propagate
             raise NonFiniteLossError(f"non-finite loss (critic {c_loss.tolist()}, "
                                      f"actor {a_loss.tolist()})")
         return c_loss.cpu().numpy(), a_loss.cpu().numpy()

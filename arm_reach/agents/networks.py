@@ -68,7 +68,9 @@ def backward(net: MLP, inputs: list[torch.Tensor], y: torch.Tensor, dy: torch.Te
             dbs.append(dz.sum(dim=1, keepdim=True))
         if i > 0 or need_input:
             dh = torch.bmm(dz, net.weights[i].transpose(1, 2))
-            dz = dh * (h > 0) if i > 0 else dh  # h is a ReLU output for every layer but the first
+            # h is a ReLU output for every layer but the first; threshold_backward is the ReLU
+            # gradient kernel autograd itself uses (a bool-mask product is ~8x slower here)
+            dz = torch.ops.aten.threshold_backward(dh, h, 0) if i > 0 else dh
             if i == 0:
                 dx = dh
     grads = [*reversed(dws), *reversed(dbs)] if need_params else None
