@@ -125,6 +125,9 @@ def render_traces(physics, traces: list[EpisodeTrace], path: Path, size: int = 4
                     for _ in range(1 + (hold if last else 0)):
                         w.append_data(frame)
                         frames += 1
+        mask = os.umask(0)
+        os.umask(mask)
+        os.chmod(tmp, 0o666 & ~mask)  # mkstemp makes 0600
         os.replace(tmp, path)
     finally:
         Path(tmp).unlink(missing_ok=True)

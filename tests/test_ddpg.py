@@ -102,22 +102,48 @@ def test_update_matches_an_autograd_reference():
 
 
 def test_members_learn_independently():
+    """Member i of a multi-member agent is exactly a one-member agent with seed i."""
     rng = np.random.default_rng(2)
     b = batch(rng, lead=(3,))
-    multi = DDPG(7, 2, CFG, seed=5, members=3)
-    single = DDPG(7, 2, CFG, seed=5, members=1)
-    with torch.no_grad():  # member 1 of `multi` starts as `single`
-        for p, q in zip(multi.actor.params() + multi.critic.params(),
-                        single.actor.params() + single.critic.params()):
-            p[1].copy_(q[0])
-        for p, q in zip(multi.actor_target.params() + multi.critic_target.params(),
-                        single.actor_target.params() + single.critic_target.params()):
-            p[1].copy_(q[0])
+    multi = DDPG(7, 2, CFG, seed=[4, 5, 6])
+    single = DDPG(7, 2, CFG, seed=5)
+    for p, q in zip(multi.actor.params(), single.actor.params()):
+        torch.testing.assert_close(p[1:2], q)
     for _ in range(3):
         c_multi, _ = multi.update(b)
         c_single, _ = single.update(Batch(*(x[1] for x in b)))
         assert c_multi[1] == pytest.approx(c_single[0], rel=1e-5)
-    torch.testing.assert_close(multi.actor.weights[0][1], single.actor.weights[0][0])
+    for name in ("actor", "critic", "actor_target", "critic_target"):
+        for p, q in zip(getattr(multi, name).params(), getattr(single, name).params()):
+            torch.testing.assert_close(p[1:2], q)
+    obs = rng.standard_normal((5, 7))
+    np.testing.assert_allclose(multi.member(1).act(obs), single.act(obs), rtol=1e-5, atol=1e-6)
+
+
+def test_masked_members_do_not_change():
+    rng = np.random.default_rng(3)
+    agent = DDPG(7, 2, CFG, seed=[0, 1])
+    agent.update(batch(rng, lead=(2,)))
+    before = agent.member(0).state_dict()
+    agent.update(batch(rng, lead=(2,)), mask=np.array([False, True]))
+    after = agent.member(0).state_dict()
+    for name in ("actor", "critic", "actor_target", "critic_target"):
+        assert all(torch.equal(x, y) for x, y in zip(before[name], after[name]))
+    assert torch.equal(before["actor_opt"]["steps"], after["actor_opt"]["steps"])
+    assert agent.member(1).state_dict()["actor_opt"]["steps"][0, 0] == 2  # member 1 stepped
+
+
+def test_member_state_round_trip_into_a_single_agent():
+    rng = np.random.default_rng(4)
+    multi = DDPG(7, 2, CFG, seed=[0, 1])
+    for _ in range(3):
+        multi.update(batch(rng, lead=(2,)))
+    single = DDPG(7, 2, CFG, seed=9)
+    single.load_state_dict(multi.member(1).state_dict())
+    b = batch(rng, lead=(2,))
+    c_multi, _ = multi.update(b)
+    c_single, _ = single.update(Batch(*(x[1] for x in b)))
+    assert c_single[0] == pytest.approx(c_multi[1], rel=1e-5)
 
 
 def test_checkpoint_round_trip_gives_identical_actions(tmp_path):

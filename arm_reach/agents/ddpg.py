@@ -29,17 +29,36 @@ def _copy(net: MLP) -> MLP:
     return MLP([w.clone() for w in net.weights], [b.clone() for b in net.biases], net.tanh_out)
 
 
+def _stack(nets: list[MLP]) -> MLP:
+    return MLP([torch.cat(ws) for ws in zip(*(n.weights for n in nets))],
+               [torch.cat(bs) for bs in zip(*(n.biases for n in nets))], nets[0].tanh_out)
+
+
+def _member(net: MLP, i: int) -> MLP:
+    return MLP([w[i:i + 1] for w in net.weights], [b[i:i + 1] for b in net.biases], net.tanh_out)
+
+
 class DDPG:
-    def __init__(self, obs_dim: int, action_dim: int, config: AgentConfig, seed: int = 0,
-                 members: int = 1):
+    """DDPG for `len(seeds)` members (one seed each: a member is initialised exactly as a
+    one-member agent with that seed)."""
+
+    def __init__(self, obs_dim: int, action_dim: int, config: AgentConfig,
+                 seed: int | list[int] = 0):
+        seeds = [seed] if isinstance(seed, int) else list(seed)
         self.obs_dim, self.action_dim, self.config, self.members = (
-            obs_dim, action_dim, config, members)
+            obs_dim, action_dim, config, len(seeds))
         self.device = torch.device(config.device)
-        g = torch.Generator().manual_seed(seed)
         hidden = list(config.hidden)
-        self.actor = init_mlp([obs_dim, *hidden, action_dim], members, True, g, self.device)
-        self.critic = init_mlp([obs_dim + action_dim, *hidden, 1], members, False, g, self.device)
+        actors, critics = [], []
+        for s in seeds:
+            g = torch.Generator().manual_seed(s)
+            actors.append(init_mlp([obs_dim, *hidden, action_dim], 1, True, g, self.device))
+            critics.append(init_mlp([obs_dim + action_dim, *hidden, 1], 1, False, g,
+                                    self.device))
+        self.actor, self.critic = _stack(actors), _stack(critics)
         self.actor_target, self.critic_target = _copy(self.actor), _copy(self.critic)
+        self._pairs = [(self.actor_target.params(), self.actor.params()),
+                       (self.critic_target.params(), self.critic.params())]
         self.actor_opt = FusedAdam(self.actor.params(), lr=config.actor_lr)
         self.critic_opt = FusedAdam(self.critic.params(), lr=config.critic_lr)
 
@@ -56,10 +75,14 @@ class DDPG:
         y, _ = forward(self.actor, x.reshape(self.members, -1, self.obs_dim))
         return y.reshape(*x.shape[:-1], self.action_dim).cpu().numpy().astype(np.float64)
 
+    def member(self, i: int) -> MemberView:
+        return MemberView(self, i)
+
     @torch.no_grad()
-    def update(self, batch) -> tuple[np.ndarray, np.ndarray]:
-        """One critic and one actor Adam step per member, then the soft target update.
-        Returns the per-member critic and actor losses."""
+    def update(self, batch, mask: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """One critic and one actor Adam step per member (only those where `mask` is true: the
+        others' weights, optimiser state and targets stay as they were), then the soft target
+        update. Returns the per-member critic and actor losses."""
         obs, action, next_obs = (self._tensor(x, 2) for x in (batch.obs, batch.action,
                                                               batch.next_obs))
         reward, terminal = (self._tensor(x, 1) for x in (batch.reward, batch.terminal))
@@ -72,7 +95,7 @@ class DDPG:
         q, cache = forward(self.critic, torch.cat([obs, action], -1))
         err = q.squeeze(-1) - y
         grads, _ = backward(self.critic, cache, q, (2.0 / n) * err.unsqueeze(-1))
-        self.critic_opt.step(grads)
+        self.critic_opt.step(grads, mask)
 
         # actor: ascend Q(s, mu(s)) through the updated critic
         a, a_cache = forward(self.actor, obs)
@@ -80,37 +103,71 @@ class DDPG:
         _, dx = backward(self.critic, c_cache, q_pi, torch.full_like(q_pi, -1.0 / n),
                          need_params=False, need_input=True)
         grads, _ = backward(self.actor, a_cache, a, dx[..., self.obs_dim:])
-        self.actor_opt.step(grads)
+        self.actor_opt.step(grads, mask)
 
-        losses.soft_update(self.actor_target.params(), self.actor.params(), cfg.tau)
-        losses.soft_update(self.critic_target.params(), self.critic.params(), cfg.tau)
+        if mask is None:
+            for target, source in self._pairs:
+                losses.soft_update(target, source, cfg.tau)
+        else:
+            keep = np.flatnonzero(mask).tolist()
+            for target, source in self._pairs:
+                losses.soft_update([p[i] for i in keep for p in target],
+                                   [p[i] for i in keep for p in source], cfg.tau)
         c_loss = losses.critic_loss(q.squeeze(-1), y)  # the gradients above are of these
         a_loss = losses.actor_loss(q_pi.squeeze(-1))
-        if not math.isfinite(float((c_loss + a_loss).sum())):  # NaN and inf propagate
+        checked = c_loss + a_loss if mask is None else (c_loss + a_loss)[torch.from_numpy(
+            np.asarray(mask, bool))]
+        if not math.isfinite(float(checked.sum())):  # NaN and inf propagate
             raise NonFiniteLossError(f"non-finite loss (critic {c_loss.tolist()}, "
                                      f"actor {a_loss.tolist()})")
         return c_loss.cpu().numpy(), a_loss.cpu().numpy()
 
     # --- persistence ----------------------------------------------------------------------
-    def state_dict(self) -> dict:
-        nets = {name: [p.detach().cpu().clone() for p in getattr(self, name).params()]
+    def state_dict(self, member: int | None = None) -> dict:
+        """All members, or one member's state shaped as a one-member agent's."""
+        sl = slice(None) if member is None else slice(member, member + 1)
+        nets = {name: [p[sl].detach().cpu().clone() for p in getattr(self, name).params()]
                 for name in _NETS}
-        return {**nets, "actor_opt": self.actor_opt.state_dict(),
-                "critic_opt": self.critic_opt.state_dict()}
+        return {**nets, "actor_opt": self.actor_opt.state_dict(member),
+                "critic_opt": self.critic_opt.state_dict(member)}
 
-    def load_state_dict(self, d: dict) -> None:
+    def load_state_dict(self, d: dict, member: int | None = None) -> None:
+        sl = slice(None) if member is None else slice(member, member + 1)
+        members = self.members if member is None else 1
         with torch.no_grad():
             for name in _NETS:
-                params = getattr(self, name).params()
+                params = [p[sl] for p in getattr(self, name).params()]
                 if len(params) != len(d[name]) or any(
                         p.shape != q.shape for p, q in zip(params, d[name])):
                     raise ValueError(f"checkpoint network {name!r} does not match this agent's "
                                      f"shape (obs {self.obs_dim}, action {self.action_dim}, "
-                                     f"hidden {list(self.config.hidden)}, members {self.members})")
+                                     f"hidden {list(self.config.hidden)}, members {members})")
                 for p, q in zip(params, d[name]):
                     p.copy_(q)
-        self.actor_opt.load_state_dict(d["actor_opt"])
-        self.critic_opt.load_state_dict(d["critic_opt"])
+        self.actor_opt.load_state_dict(d["actor_opt"], member)
+        self.critic_opt.load_state_dict(d["critic_opt"], member)
+
+
+class MemberView:
+    """Member i of a multi-member `DDPG`, seen as a one-member agent: its actions and its state
+    (for evaluation, checkpoints and resume); updates go through the whole agent."""
+
+    def __init__(self, agent: DDPG, i: int):
+        self.agent, self.i = agent, i
+        self.obs_dim, self.action_dim, self.config = agent.obs_dim, agent.action_dim, agent.config
+        self.members = 1
+
+    @torch.no_grad()
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        x = torch.as_tensor(obs, dtype=torch.float32, device=self.agent.device)
+        y, _ = forward(_member(self.agent.actor, self.i), x.reshape(1, -1, self.obs_dim))
+        return y.reshape(*x.shape[:-1], self.action_dim).cpu().numpy().astype(np.float64)
+
+    def state_dict(self) -> dict:
+        return self.agent.state_dict(self.i)
+
+    def load_state_dict(self, d: dict) -> None:
+        self.agent.load_state_dict(d, self.i)
 
 
 def save_agent(path: Path, agent: DDPG, config: Config, metrics: dict | None = None) -> None:
