@@ -21,14 +21,15 @@ import torch  # noqa: E402
 def arm_reach_rate(hidden: list[int], steps: int) -> float:
     from arm_reach.config import load_config
     from arm_reach.training.run import build_learner
-    from arm_reach.training.stories import run_episode
+    from arm_reach.training.stories import drive, run_episode
     learner = build_learner(load_config("paper", [f"agent.hidden={hidden}",
                                                   "memory.capacity=100000"]))
     learner.env.task.target_position = np.array([5.0, 0.0, 0.0])  # full 800-step episodes
-    run_episode(learner, 0.01, to_main=True)  # warm up past the first batch
+    agent = learner.agent.agent
+    drive(run_episode(learner, 0.01, to_main=True), agent)  # warm up past the first batch
     done, t = 0, time.perf_counter()
     while done < steps:
-        done += run_episode(learner, 0.01, to_main=True)[1]
+        done += drive(run_episode(learner, 0.01, to_main=True), agent)[1]
     return done / (time.perf_counter() - t)
 
 

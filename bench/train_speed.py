@@ -18,24 +18,25 @@ import torch  # noqa: E402
 
 from arm_reach.config import load_config  # noqa: E402
 from arm_reach.training.run import build_learner  # noqa: E402
-from arm_reach.training.stories import run_episode  # noqa: E402
+from arm_reach.training.stories import drive, run_episode  # noqa: E402
 
 
 def measure(hidden: list[int], steps: int) -> tuple[float, float]:
     config = load_config("paper", [f"agent.hidden={hidden}", "memory.capacity=200000"])
     learner = build_learner(config)
     learner.env.task.target_position = np.array([5.0, 0.0, 0.0])  # unreachable: full episodes
-    run_episode(learner, 0.01, to_main=True)  # warm up, fill the memory past one batch
+    agent = learner.agent.agent
+    drive(run_episode(learner, 0.01, to_main=True), agent)  # warm up past one batch
     done, t = 0, time.perf_counter()
     while done < steps:
-        done += run_episode(learner, 0.01, to_main=True)[1]
+        done += drive(run_episode(learner, 0.01, to_main=True), agent)[1]
     loop = done / (time.perf_counter() - t)
 
     rng = np.random.default_rng(0)
     batches = [learner.local.sample(64, rng) for _ in range(50)]
     n, t = 0, time.perf_counter()
     while time.perf_counter() - t < 2.0:
-        learner.agent.update(batches[n % 50])
+        agent.update(batches[n % 50])
         n += 1
     update_ms = (time.perf_counter() - t) / n * 1e3
     return loop, update_ms

@@ -35,10 +35,12 @@ def test_story_loop_phases_routing_and_fine_tune(monkeypatch):
     def fake_episode(lr, size, to_main, trace=None):
         calls.append((round(size, 9), to_main))
         return bool(next(outcomes)), 5
+        yield  # a generator, as the real one is  # noqa: B901
 
     monkeypatch.setattr(stories, "run_episode", fake_episode)
     rows = []
-    result = stories.run_story(learner, 0, np.array([0.1, 0.0, 0.0]), on_episode=rows.append)
+    result = stories.drive(stories.run_story(learner, 0, np.array([0.1, 0.0, 0.0]),
+                                             on_episode=rows.append), learner.agent.agent)
     s_min = cfg.curriculum.s_min
     assert [r["phase"] for r in rows[:2]] == ["init", "init"]
     assert all(size == s_min for size, _ in calls[:2])
@@ -52,17 +54,24 @@ def test_story_loop_phases_routing_and_fine_tune(monkeypatch):
 
 def test_story_ends_unsolved_after_max_episodes(monkeypatch):
     cfg = load_config("smoke", ["story.max_episodes=7"])
-    monkeypatch.setattr(stories, "run_episode", lambda lr, size, to_main, trace=None: (False, 3))
-    result = stories.run_story(build_learner(cfg), 0, np.array([0.1, 0.0, 0.0]))
+    def never(lr, size, to_main, trace=None):
+        return False, 3
+        yield  # noqa: B901
+
+    monkeypatch.setattr(stories, "run_episode", never)
+    learner = build_learner(cfg)
+    result = stories.drive(stories.run_story(learner, 0, np.array([0.1, 0.0, 0.0])),
+                           learner.agent.agent)
     assert (result.episodes, result.solved) == (7, False)
 
 
 def test_episode_memories_and_learning_steps():
     learner = build_learner(SMOKE)
     learner.env.task.target_position = np.array([0.5, 0.5, 0.0])  # unreachable: full episodes
-    ok, n = stories.run_episode(learner, 0.04, to_main=False)
+    agent = learner.agent.agent
+    ok, n = stories.drive(stories.run_episode(learner, 0.04, to_main=False), agent)
     assert (ok, n) == (False, 100) and len(learner.local) == 100 and len(learner.main) == 0
-    ok, n = stories.run_episode(learner, 0.04, to_main=True)
+    ok, n = stories.drive(stories.run_episode(learner, 0.04, to_main=True), agent)
     assert len(learner.local) == 200 and len(learner.main) == 100
     assert learner.cum_steps == 200 and learner.episodes_done == 2
     assert learner.main.terminal[:100].sum() == 0  # the time-limit end is not terminal
@@ -211,7 +220,7 @@ def test_each_story_starts_from_the_main_memory_and_learns_from_the_local(monkey
     monkeypatch.setattr(ReplayMemory, "copy_from", lambda self, other: (
         copies.append((self is learner.local, other is learner.main)), real_copy(self, other)))
     learner.env.task.target_position = np.array([0.5, 0.5, 0.0])
-    stories.run_story(learner, 0, np.array([0.5, 0.5, 0.0]))
+    stories.drive(stories.run_story(learner, 0, np.array([0.5, 0.5, 0.0])), learner.agent.agent)
     assert copies == [(True, True)]  # R_L <- R_M, once, at the story start
     assert sampled_from == {"local"}
     # the stale local transitions are gone: local = main's one + this story's transitions

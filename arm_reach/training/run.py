@@ -25,7 +25,7 @@ import torch
 import yaml
 
 from arm_reach.agents import DDPG
-from arm_reach.agents.ddpg import save_agent
+from arm_reach.agents.ddpg import MemberView, save_agent
 from arm_reach.config import Config, ConfigError, dump_config, from_dict
 from arm_reach.env import make_env, target_layout
 from arm_reach.errors import RunExistsError
@@ -33,7 +33,7 @@ from arm_reach.io import atomic_torch_save, atomic_write_text, read_csv, write_c
 from arm_reach.memory import ReplayMemory
 from arm_reach.training.evaluation import Evaluator
 from arm_reach.training.recording import save_traces
-from arm_reach.training.stories import Learner, run_story
+from arm_reach.training.stories import Learner, Requests, drive, run_story
 
 log = logging.getLogger(__name__)
 
@@ -50,7 +50,14 @@ def _seeds(seed: int) -> dict[str, int]:
     return {n: int(c.generate_state(1)[0]) for n, c in zip(names, children)}
 
 
-def build_learner(config: Config) -> Learner:
+def torch_seed(config: Config) -> int:
+    """The seed of the run's network initialisation."""
+    return _seeds(config.seed)["torch"]
+
+
+def build_learner(config: Config, agent: MemberView | None = None) -> Learner:
+    """Environment, memories and random streams of a run; `agent` is its member of a shared
+    multi-member agent (lockstep), or None for an agent of its own."""
     if config.agent.device.startswith("cuda") and not torch.cuda.is_available():
         raise ConfigError(f"agent.device: {config.agent.device!r} but this torch has no CUDA "
                           "device; allowed here: 'cpu'")
@@ -59,8 +66,12 @@ def build_learner(config: Config) -> Learner:
     obs_dim = env.observation_spec()["observation"].shape[0]
     n_act = env.action_spec().shape[0]
     mem = config.memory.capacity
-    return Learner(config=config, env=env,
-                   agent=DDPG(obs_dim, n_act, config.agent, seed=seeds["torch"]),
+    if agent is None:
+        agent = DDPG(obs_dim, n_act, config.agent, seed=seeds["torch"]).member(0)
+    elif (agent.obs_dim, agent.action_dim) != (obs_dim, n_act):
+        raise ValueError(f"agent of shape ({agent.obs_dim}, {agent.action_dim}) cannot drive "
+                         f"arm {config.env.arm} ({obs_dim}, {n_act})")
+    return Learner(config=config, env=env, agent=agent,
                    main=ReplayMemory(mem, obs_dim, n_act), local=ReplayMemory(mem, obs_dim, n_act),
                    noise_rng=np.random.default_rng(seeds["noise"]),
                    sample_rng=np.random.default_rng(seeds["sample"]))
@@ -106,9 +117,17 @@ def train(config: Config, run_dir: Path, resume: bool = False,
           on_episode: Callable[[dict], None] | None = None,
           on_story: Callable[[dict], None] | None = None) -> Path:
     """Run (or, with `resume`, continue) the stories of `config` into `run_dir`."""
-    run_dir = Path(run_dir)
     torch.set_num_threads(config.torch_threads)
     learner = build_learner(config)
+    return drive(run_member(learner, run_dir, resume, on_episode, on_story),
+                 learner.agent.agent)
+
+
+def run_member(learner: Learner, run_dir: Path, resume: bool = False,
+               on_episode: Callable[[dict], None] | None = None,
+               on_story: Callable[[dict], None] | None = None) -> Requests:
+    """The run as a generator of agent requests (see `training.stories`); returns run_dir."""
+    run_dir, config = Path(run_dir), learner.config
     train_targets, test_targets = target_layout(learner.env.physics, config.layout)
     order = story_order(config, len(train_targets))
     sets = {k: v for k, v in (("train", train_targets), ("test", test_targets))
@@ -146,7 +165,7 @@ def train(config: Config, run_dir: Path, resume: bool = False,
     for story in range(start, len(order)):
         t0 = time.perf_counter()
         target = train_targets[order[story]]
-        result = run_story(learner, story, target, on_episode=lambda r: (
+        result = yield from run_story(learner, story, target, on_episode=lambda r: (
             episodes.append(r), on_episode and on_episode(r)))
         last = story == len(order) - 1
         ev = {}

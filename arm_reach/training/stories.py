@@ -1,21 +1,40 @@
 """Algorithm 1 of the paper: stories of episodes of steps, with the target size controller
 and the main / local memories. One code path for both conditions: the baseline is the
 controller with S_max = S_min, so all its episodes run at S_min and reach both memories.
+
+The loop is a generator: at its two agent calls it yields a request, `Act(obs)` (answered with
+the actor's noise-free action) and `Learn(batch)` (answered once the update is done), so that
+one driver can run one member (`train`) or many in lockstep with one batched agent
+(`training.lockstep`). `drive` runs a single member.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Generator
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
-from arm_reach.agents import DDPG
+from arm_reach.agents.ddpg import MemberView
 from arm_reach.config import Config
 from arm_reach.curriculum import TargetSizeController
 from arm_reach.env import ReachEnvironment
-from arm_reach.memory import ReplayMemory
+from arm_reach.memory import Batch, ReplayMemory
 from arm_reach.training.recording import EpisodeTrace
+
+
+class Act(NamedTuple):
+    """The member needs the actor's noise-free action for `obs`."""
+    obs: np.ndarray
+
+
+class Learn(NamedTuple):
+    """The member asks for one DDPG update on `batch` (sampled from its local memory)."""
+    batch: Batch
+
+
+Requests = Generator["Act | Learn", "np.ndarray | None", object]
 
 
 @dataclass
@@ -23,7 +42,7 @@ class Learner:
     """What learns and what it learns from: agent, memories, environment, random streams."""
     config: Config
     env: ReachEnvironment
-    agent: DDPG
+    agent: MemberView  # this member's actions and state; updates go through the driver
     main: ReplayMemory  # R_M
     local: ReplayMemory  # R_L
     noise_rng: np.random.Generator
@@ -39,19 +58,20 @@ class Learner:
 
 
 def run_episode(learner: Learner, size: float, to_main: bool,
-                trace: EpisodeTrace | None = None) -> tuple[bool, int]:
+                trace: EpisodeTrace | None = None) -> Requests:
     """One episode at target size `size`, learning after every step. Returns (success, steps).
     With `trace`, the joint angles after every step are recorded into it."""
-    env, agent, cfg = learner.env, learner.agent, learner.config.agent
+    env, cfg = learner.env, learner.config.agent
     env.task.target_size = size
     obs = env.reset().observation["observation"]
     if trace is not None:
         trace.qpos.append(env.physics.data.qpos.copy())
     sigma = learner.sigma()
-    n_act = agent.action_dim
+    n_act = learner.agent.action_dim
     steps, success = 0, False
     while True:
-        action = np.clip(agent.act(obs) + learner.noise_rng.uniform(-sigma, sigma, n_act), -1, 1)
+        action = yield Act(obs)
+        action = np.clip(action + learner.noise_rng.uniform(-sigma, sigma, n_act), -1, 1)
         ts = env.step(action)
         next_obs = ts.observation["observation"]
         terminal = ts.discount == 0.0  # a reach; a time-limit end keeps discount 1
@@ -59,7 +79,7 @@ def run_episode(learner: Learner, size: float, to_main: bool,
         if to_main:
             learner.main.add(obs, action, ts.reward, next_obs, terminal)
         if len(learner.local) >= cfg.batch_size:
-            agent.update(learner.local.sample(cfg.batch_size, learner.sample_rng))
+            yield Learn(learner.local.sample(cfg.batch_size, learner.sample_rng))
         steps += 1
         obs = next_obs
         if trace is not None:
@@ -81,7 +101,7 @@ class StoryResult:
 
 
 def run_story(learner: Learner, story: int, target: np.ndarray,
-              on_episode: Callable[[dict], None] | None = None) -> StoryResult:
+              on_episode: Callable[[dict], None] | None = None) -> Requests:
     """One story: a fixed target position, episodes until the fine-tune phase ends."""
     rec = learner.config.recording
     recording = story in rec.stories
@@ -97,7 +117,8 @@ def run_story(learner: Learner, story: int, target: np.ndarray,
         trace = None
         if recording and controller.episode % rec.every == 0:
             trace = EpisodeTrace(target_position=np.array(target, float), target_size=size)
-        success, n = run_episode(learner, size, to_main=controller.at_min(), trace=trace)
+        success, n = yield from run_episode(learner, size, to_main=controller.at_min(),
+                                            trace=trace)
         controller.record(success)
         steps += n
         if trace is not None:
@@ -111,3 +132,18 @@ def run_story(learner: Learner, story: int, target: np.ndarray,
                         "phase": phase, "cum_steps": learner.cum_steps,
                         "noise": round(noise, 9)})
     return StoryResult(controller.episode, steps, controller.solved, traces)
+
+
+def drive(requests: Requests, agent) -> object:
+    """Run one member's generator to its end against `agent` (a one-member DDPG)."""
+    reply = None
+    try:
+        while True:
+            req = requests.send(reply)
+            if isinstance(req, Act):
+                reply = agent.act(req.obs)
+            else:
+                agent.update(req.batch)
+                reply = None
+    except StopIteration as stop:
+        return stop.value
