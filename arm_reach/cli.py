@@ -132,7 +132,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         bar.set_postfix_str(f"running {running}")
 
     wall = compare(todo, out, workers=args.workers, backend=args.backend, address=args.address,
-                   on_progress=on_progress)
+                   on_progress=on_progress, lockstep=args.lockstep)
     bar.n = len(todo)
     bar.close()
     print(f"{len(todo)} runs in {out} ({wall / 60:.1f} min this time)")
@@ -185,6 +185,9 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--backend", choices=["local", "ray"], default="local",
                    help="local processes (default) or an existing Ray cluster")
     c.add_argument("--address", help="Ray cluster address (default: RAY_ADDRESS or auto)")
+    c.add_argument("--lockstep", action="store_true",
+                   help="train every member in this process, in lockstep, with one batched "
+                   "network (members must share agent.* and env.arm)")
     c.add_argument("--out", default="runs/compare", help="output folder (default runs/compare)")
     c.add_argument("--set", action="append", metavar="KEY.SUB=VALUE",
                    help="override a config value for every member (repeatable)")

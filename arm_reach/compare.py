@@ -87,12 +87,22 @@ def run_local(todo: list[Member], out: Path, workers: int,
 
 def compare(todo: list[Member], out: Path, workers: int = 2, backend: str = "local",
             address: str | None = None,
-            on_progress: Callable[[int, int], None] | None = None) -> float:
-    """Run every member that is not finished; returns the wall seconds it took."""
+            on_progress: Callable[[int, int], None] | None = None,
+            lockstep: bool = False) -> float:
+    """Run every member that is not finished; returns the wall seconds it took. With
+    `lockstep`, all members train in this process with one batched agent."""
     out.mkdir(parents=True, exist_ok=True)
     t = time.perf_counter()
     todo = [m for m in todo if m.status(out) != "done"]
-    if backend == "local":
+    if lockstep:
+        if backend != "local":
+            raise ValueError("--lockstep runs in this process: use it with --backend local")
+        from arm_reach.training.lockstep import run_lockstep
+        finished = []
+        run_lockstep([(m.config, out / m.name, m.status(out) == "resume") for m in todo],
+                     on_finish=lambda i: (finished.append(i), on_progress and on_progress(
+                         len(finished), len(todo) - len(finished))))
+    elif backend == "local":
         run_local(todo, out, workers, on_progress)
     elif backend == "ray":
         from arm_reach.distributed import run_ray

@@ -111,3 +111,16 @@ trap '"{bindir}/ray" stop --force > /dev/null 2>&1' EXIT
     for name in ("baseline_seed0", "simplification_seed0"):
         assert (out / name / "agent.pt").is_file() and (out / name / "stories.csv").is_file()
     assert (out / "results.md").is_file()
+
+
+def test_lockstep_members_write_the_runs_that_train_writes(tmp_path):
+    over = ["story.count=2", "story.max_episodes=5"]
+    out = tmp_path / "lock"
+    assert main(["compare", "smoke", "--seeds", "2", "--lockstep", "--out", str(out), "-q",
+                 *[a for o in over for a in ("--set", o)]]) == 0
+    for m in members("smoke", 2, ["baseline", "simplification"], over):
+        ref = train(m.config, tmp_path / "ref" / m.name)
+        strip = lambda rows: [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]  # noqa
+        assert strip(read_csv(out / m.name / "stories.csv")) == strip(
+            read_csv(ref / "stories.csv")), m.name
+        assert (out / m.name / "episodes.csv").read_text() == (ref / "episodes.csv").read_text()
