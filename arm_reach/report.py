@@ -151,8 +151,9 @@ def report(out: Path, figures: Path | None = None, story_for_fig4: int = 0,
              "| wall time per run (min) |",
              "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     last_cum = {}
+    # every figure of the table is taken at the last story that every run has reached
+    n_st = min(len(r["stories"]) for rs in runs.values() for r in rs)
     for cond, rs in sorted(runs.items()):
-        n_st = min(len(r["stories"]) for r in rs)
         cum = np.array([float(r["stories"][n_st - 1]["cum_steps"]) for r in rs])
         last_cum[cond] = cum
         tr = _column(rs, "train_success")[:, n_st - 1]
@@ -168,7 +169,8 @@ def report(out: Path, figures: Path | None = None, story_for_fig4: int = 0,
             f"| {_fmt_ci(unsolved.mean(), *bootstrap_ci(unsolved, rng), 1)} "
             f"| {_fmt_ci(wall.mean(), *bootstrap_ci(wall, rng), 1)} |")
     text = ["# Comparison", "", f"Runs in `{out}`; mean over seeds with a 95 % bootstrap interval "
-            "(2,000 resamples of the seeds).", "", *lines, ""]
+            f"(2,000 resamples of the seeds), at story {n_st}, the last story that every run "
+            "has finished.", "", *lines, ""]
     if {"baseline", "simplification"} <= set(last_cum):
         r, lo, hi = ratio_ci(last_cum["simplification"], last_cum["baseline"], rng)
         text += [f"Cumulative learning steps, simplification / baseline: **{r:.2f}** "
