@@ -86,6 +86,8 @@ def _plot_per_story(runs: dict, col: str, ylabel: str, title: str, path: Path,
         ci = np.array([bootstrap_ci(m[:, j], rng) for j in range(m.shape[1])])
         ax.plot(x, mean, marker="o", ms=3, color=COLORS.get(cond), label=f"{cond} (n={len(rs)})")
         ax.fill_between(x, ci[:, 0], ci[:, 1], color=COLORS.get(cond), alpha=0.2, lw=0)
+    from matplotlib.ticker import MaxNLocator
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_xlabel("story")
     ax.set_ylabel(ylabel)
     ax.set_title(title)

@@ -24,7 +24,8 @@ from arm_reach.training.stories import run_episode  # noqa: E402
 
 
 def endless(learner, ticks: int):
-    """Full-length episodes at an unreachable target until `ticks` steps have run."""
+    """Full-length episodes at an unreachable target until at least `ticks` steps have run;
+    returns the steps run (whole episodes)."""
     done = 0
     while done < ticks:
         done += (yield from run_episode(learner, 0.01, to_main=True))[1]
@@ -42,8 +43,8 @@ def rate(members: int, hidden: list[int], ticks: int) -> float:
         lr.env.task.target_position = np.array([5.0, 0.0, 0.0])
     drive_lockstep([endless(lr, 200) for lr in learners], agent)  # warm up past one batch
     t = time.perf_counter()
-    drive_lockstep([endless(lr, ticks) for lr in learners], agent)
-    return members * ticks / (time.perf_counter() - t)
+    steps = drive_lockstep([endless(lr, ticks) for lr in learners], agent)
+    return sum(steps) / (time.perf_counter() - t)
 
 
 def main() -> None:

@@ -17,6 +17,7 @@ def test_wheel_ships_assets_and_loads_the_arm_elsewhere(tmp_path):
     names = zipfile.ZipFile(wheel).namelist()
     assert "arm_reach/assets/arm_2dof.xml" in names
     assert "arm_reach/configs/paper.yaml" in names
+    assert "arm_reach/shipped_agents/arm_2dof_simplification.pt" in names
     site = tmp_path / "site"
     subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target",
                     str(site), str(wheel)], check=True)

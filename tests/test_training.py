@@ -266,3 +266,14 @@ def test_impossible_configs_are_refused(override, needle):
     from arm_reach.config import ConfigError
     with pytest.raises(ConfigError, match=needle.replace("[", r"\[")):
         load_config("smoke", [override])
+
+
+def test_the_shipped_agent_is_found_by_name(tmp_path, capsys):
+    from arm_reach.training.evaluate import resolve_agent
+    path = resolve_agent("arm_2dof_simplification")
+    assert path.name == "arm_2dof_simplification.pt" and path.is_file()
+    from arm_reach.agents import load_agent
+    agent, config = load_agent(path)
+    assert config.env.arm == "arm_2dof" and agent.act(np.zeros(7)).shape == (2,)
+    with pytest.raises(FileNotFoundError, match="shipped agents are"):
+        resolve_agent("no_such_agent")

@@ -191,5 +191,9 @@ def load_agent(path: str | Path, device: str = "cpu") -> tuple[DDPG, Config]:
     agent_cfg = from_dict({**to_dict(config), "agent": {**to_dict(config.agent),
                                                         "device": device}}).agent
     agent = DDPG(data["obs_dim"], data["action_dim"], agent_cfg)
-    agent.load_state_dict(data["agent"])
+    try:
+        agent.load_state_dict(data["agent"])
+    except (KeyError, TypeError) as e:
+        raise ValueError(f"{path}: agent state of another format ({type(e).__name__}: {e})"
+                         ) from None
     return agent, config
