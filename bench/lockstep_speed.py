@@ -2,6 +2,7 @@
 memories, action selection and one batched update per step), against one member alone.
 
     MUJOCO_GL=disable python bench/lockstep_speed.py [--members 12] [--hidden 400] [--ticks 2000]
+        [--threads 1]
 """
 
 from __future__ import annotations
@@ -52,11 +53,12 @@ def main() -> None:
     p.add_argument("--members", type=int, default=12)
     p.add_argument("--hidden", default="400")
     p.add_argument("--ticks", type=int, default=2000, help="environment steps per member")
+    p.add_argument("--threads", type=int, default=1, help="torch threads of the one process")
     args = p.parse_args()
-    torch.set_num_threads(1)
+    torch.set_num_threads(args.threads)
     hidden = [int(x) for x in args.hidden.split(",")]
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, torch {torch.__version__}, "
-          f"1 torch thread, hidden {hidden}, batch 64")
+          f"{args.threads} torch thread(s), hidden {hidden}, batch 64")
     one = rate(1, hidden, args.ticks)
     many = rate(args.members, hidden, args.ticks)
     print(f"1 member            : {one:8.0f} learning steps/s")
