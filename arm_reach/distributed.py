@@ -82,7 +82,7 @@ def run_ray(todo: list, out: Path, address: str | None,
                     done += 1
                 except Exception as e:  # keep the others; report every failure at the end
                     failed.append(f"{refs[ref].name}: {type(e).__name__}: {e}")
-            if on_progress is not None:
+            if on_progress is not None:  # Ray decides how many run at once; report what waits
                 on_progress(done, len(pending))
         if failed:
             raise RuntimeError("Ray members failed (rerun to retry them): " + "; ".join(failed))
