@@ -89,3 +89,13 @@ def test_checkpoint_from_another_arm_is_refused(tmp_path):
                  config.agent)
     with pytest.raises(ValueError, match="does not match"):
         other.load_state_dict(state)
+
+
+def test_target_and_fingertip_are_drawn_by_default(arm):
+    import mujoco
+    physics = load_physics(arm)
+    m = physics.model.ptr
+    for name in ("target", "fingertip"):
+        site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, name)
+        assert m.site_group[site] <= 2, name  # mjvOption shows groups 0-2 by default
+        assert m.site_rgba[site, 3] > 0.3, name

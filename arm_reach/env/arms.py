@@ -14,14 +14,16 @@ def add_conventions(model: mjcf.RootElement, base: str, tip_body: str, tip_pos: 
                     reach: float, kp: dict[str, float], frame: str = "spherical") -> None:
     model.find("body", base).name = "base"
     model.find("body", tip_body).add("site", name="fingertip", pos=tip_pos, size=[0.01],
-                                     rgba=[1, 0.5, 0, 1])
+                                     rgba=[1, 0.5, 0, 1], group=0)
     for joint in model.find_all("joint"):
         servo = model.actuator.add("position", name=joint.name, joint=joint,
                                    kp=kp.get(joint.name, kp["default"]), dampratio=1)
         if joint.range is not None:
             servo.ctrlrange = joint.range
     target = model.worldbody.add("body", name="target_body", mocap=True, pos=[0.3, 0, 0.3])
-    target.add("site", name="target", type="sphere", size=[0.03], rgba=[0.9, 0.1, 0.1, 0.55])
+    # group 0: drawn by default (a model's own site defaults may hide their group, as Jaco's do)
+    target.add("site", name="target", type="sphere", size=[0.03], rgba=[0.9, 0.1, 0.1, 0.55],
+               group=0)
     model.custom.add("numeric", name="reach", data=[reach])
     model.custom.add("text", name="target_frame", data=frame)
     model.option.integrator = "implicitfast"
