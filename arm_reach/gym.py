@@ -41,7 +41,10 @@ class ArmReachEnv(gymnasium.Env):
         self._size = cfg.curriculum.s_min if target_size is None else float(target_size)
         n_obs = self._env.observation_spec()["observation"].shape[0]
         n_act = self._env.action_spec().shape[0]
-        self.observation_space = spaces.Box(-np.inf, np.inf, (n_obs,), np.float32)
+        # sines and cosines lie in [-1, 1]; the last feature, distance / reach, in [0, inf)
+        low, high = -np.ones(n_obs, np.float32), np.ones(n_obs, np.float32)
+        low[-1], high[-1] = 0.0, np.inf
+        self.observation_space = spaces.Box(low, high, dtype=np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, (n_act,), np.float32)
         self.render_mode = render_mode
         self._renderer = None
