@@ -9,12 +9,12 @@ the radius that was scored, red while it is being sought and green once reached.
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from arm_reach.errors import RenderError
+from arm_reach.io import atomic_path
 from arm_reach.training.recording import EpisodeTrace
 
 SEEKING = np.array([0.9, 0.1, 0.1, 0.55], np.float32)
@@ -101,13 +101,10 @@ def render_traces(physics, traces: list[EpisodeTrace], path: Path, size: int = 4
     target_site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "target")
     fps = 1.0 / (control_timestep * frame_skip)
     hold = int(round(hold_s * fps))
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".mp4")
-    os.close(fd)
     frames = 0
     try:
-        with imageio.get_writer(tmp, format="FFMPEG", mode="I", fps=fps, codec="libx264",
+        with atomic_path(path, suffix=".mp4") as tmp, imageio.get_writer(
+                tmp, format="FFMPEG", mode="I", fps=fps, codec="libx264",
                                 quality=7, macro_block_size=16, pixelformat="yuv420p") as w:
             for tr in traces:
                 physics.set_target(tr.target_position, tr.target_size)
@@ -125,12 +122,7 @@ def render_traces(physics, traces: list[EpisodeTrace], path: Path, size: int = 4
                     for _ in range(1 + (hold if last else 0)):
                         w.append_data(frame)
                         frames += 1
-        mask = os.umask(0)
-        os.umask(mask)
-        os.chmod(tmp, 0o666 & ~mask)  # mkstemp makes 0600
-        os.replace(tmp, path)
     finally:
-        Path(tmp).unlink(missing_ok=True)
         renderer.close()
         model.site_rgba[target_site] = SEEKING
     return frames

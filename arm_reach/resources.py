@@ -23,7 +23,8 @@ def data_dir(name: str) -> Path:
 
 def asset_names() -> list[str]:
     """Names of the arms that ship with the package: MJCF files in assets/, built arms."""
-    return sorted([p.stem for p in data_dir("assets").glob("*.xml")] + ["jaco"])
+    from arm_reach.env.arms import BUILDERS  # only on this (error-message) path
+    return sorted([p.stem for p in data_dir("assets").glob("*.xml")] + list(BUILDERS))
 
 
 def resolve_arm(arm: str | Path) -> Path:
