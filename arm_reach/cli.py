@@ -181,13 +181,16 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--seeds", type=int, default=3, help="seeds 0..N-1 per condition (default 3)")
     c.add_argument("--conditions", default="baseline,simplification",
                    help="comma-separated (default: baseline,simplification)")
-    c.add_argument("--workers", type=int, default=2, help="local processes at once (default 2)")
+    c.add_argument("--workers", type=int, default=2,
+                   help="local processes at once (default 2); with --lockstep, the number of "
+                   "lockstep groups, one process each")
     c.add_argument("--backend", choices=["local", "ray"], default="local",
                    help="local processes (default) or an existing Ray cluster")
     c.add_argument("--address", help="Ray cluster address (default: RAY_ADDRESS or auto)")
     c.add_argument("--lockstep", action="store_true",
-                   help="train every member in this process, in lockstep, with one batched "
-                   "network (members must share agent.* and env.arm)")
+                   help="train the members in lockstep, --workers groups of them, each group "
+                   "in one process with one batched network (members must share agent.* and "
+                   "env.arm); the fastest way to run many members on one machine")
     c.add_argument("--out", default="runs/compare", help="output folder (default runs/compare)")
     c.add_argument("--set", action="append", metavar="KEY.SUB=VALUE",
                    help="override a config value for every member (repeatable)")

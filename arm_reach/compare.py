@@ -65,13 +65,28 @@ def stories_done(out: Path, names: list[str]) -> int:
     return total
 
 
+def run_group(group: list[Member], out: Path) -> list[str]:
+    """Train (or resume) these members in lockstep in this process, with one batched agent."""
+    from arm_reach.training.lockstep import run_lockstep
+    todo = [m for m in group if m.status(out) != "done"]
+    if todo:
+        run_lockstep([(m.config, out / m.name, m.status(out) == "resume") for m in todo])
+    return [m.name for m in group]
+
+
 def run_local(todo: list[Member], out: Path, workers: int,
-              on_progress: Callable[[int, int], None] | None = None) -> None:
-    """Each member in its own process (spawned, so torch threads never cross a fork)."""
+              on_progress: Callable[[int, int], None] | None = None,
+              lockstep: bool = False) -> None:
+    """Each member in its own process or, with `lockstep`, the members dealt into `workers`
+    groups, each group in lockstep in its own process (processes are spawned, so torch threads
+    never cross a fork)."""
+    if lockstep:
+        tasks = [(run_group, todo[i::workers]) for i in range(min(workers, len(todo)))]
+    else:
+        tasks = [(run_member, m) for m in todo]
     ctx = mp.get_context("spawn")
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-        pending = {pool.submit(run_member, m, out) for m in todo}
-        done = 0
+        pending = {pool.submit(fn, arg, out) for fn, arg in tasks}
         while pending:
             finished, pending = wait(pending, timeout=2.0, return_when=FIRST_COMPLETED)
             for f in finished:
@@ -80,9 +95,9 @@ def run_local(todo: list[Member], out: Path, workers: int,
                         p.cancel()
                     pool.shutdown(wait=False, cancel_futures=True)
                     raise f.exception()
-                done += 1
             if on_progress is not None:
-                on_progress(done, min(workers, len(pending)))
+                done = sum(m.status(out) == "done" for m in todo)
+                on_progress(done, min(workers, len(todo) - done))
 
 
 def compare(todo: list[Member], out: Path, workers: int = 2, backend: str = "local",
@@ -90,20 +105,21 @@ def compare(todo: list[Member], out: Path, workers: int = 2, backend: str = "loc
             on_progress: Callable[[int, int], None] | None = None,
             lockstep: bool = False) -> float:
     """Run every member that is not finished; returns the wall seconds it took. With
-    `lockstep`, all members train in this process with one batched agent."""
+    `lockstep`, the members train in `workers` lockstep groups (one batched agent each); with
+    one worker, in this process."""
     out.mkdir(parents=True, exist_ok=True)
     t = time.perf_counter()
     todo = [m for m in todo if m.status(out) != "done"]
-    if lockstep:
-        if backend != "local":
-            raise ValueError("--lockstep runs in this process: use it with --backend local")
+    if lockstep and backend != "local":
+        raise ValueError("--lockstep runs on this machine: use it with --backend local")
+    if lockstep and workers == 1:
         from arm_reach.training.lockstep import run_lockstep
         finished = []
         run_lockstep([(m.config, out / m.name, m.status(out) == "resume") for m in todo],
                      on_finish=lambda i: (finished.append(i), on_progress and on_progress(
                          len(finished), len(todo) - len(finished))))
     elif backend == "local":
-        run_local(todo, out, workers, on_progress)
+        run_local(todo, out, workers, on_progress, lockstep)
     elif backend == "ray":
         from arm_reach.distributed import run_ray
         run_ray(todo, out, address, on_progress)

@@ -107,6 +107,8 @@ class AgentConfig:
     sigma_end: float = _f(0.05, "exploration noise half-width after sigma_episodes", lo=0)
     sigma_episodes: int = _f(300, "episodes of the run over which sigma falls linearly", lo=1)
     device: str = _f("cpu", "torch device: cpu or cuda")
+    compile: bool = _f(True, "compile the update with torch.compile (a one-off cost of "
+                       "seconds; several times faster); false runs it eagerly")
 
 
 @dataclass(frozen=True)

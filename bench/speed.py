@@ -18,15 +18,16 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
 
-def arm_reach_rate(hidden: list[int], steps: int) -> float:
+def arm_reach_rate(hidden: list[int], steps: int, compile_: bool) -> float:
     from arm_reach.config import load_config
     from arm_reach.training.run import build_learner
     from arm_reach.training.stories import drive, run_episode
     learner = build_learner(load_config("paper", [f"agent.hidden={hidden}",
-                                                  "memory.capacity=100000"]))
+                                                  "memory.capacity=100000",
+                                                  f"agent.compile={str(compile_).lower()}"]))
     learner.env.task.target_position = np.array([5.0, 0.0, 0.0])  # full 800-step episodes
     agent = learner.agent.agent
-    drive(run_episode(learner, 0.01, to_main=True), agent)  # warm up past the first batch
+    drive(run_episode(learner, 0.01, to_main=True), agent)  # warm up (and compile)
     done, t = 0, time.perf_counter()
     while done < steps:
         done += drive(run_episode(learner, 0.01, to_main=True), agent)[1]
@@ -56,11 +57,16 @@ def main() -> None:
     torch.set_num_threads(1)
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, torch {torch.__version__}, "
           f"1 torch thread, batch 64, one update per step, {args.steps} timed steps")
-    print(f"{'hidden':<12} {'arm-reach steps/s':>18} {'SB3 DDPG steps/s':>17} {'ratio':>6}")
+    print("arm-reach: the default agent.compile=true, and eagerly (compile=false)")
+    print(f"{'hidden':<12} {'arm-reach':>10} {'eager':>7} {'SB3 DDPG':>9} {'ratio':>6} "
+          f"{'eager ratio':>12}   (learning steps/s)")
     for h in args.hidden or ["400", "400,400"]:
         hidden = [int(x) for x in h.split(",")]
-        ours, theirs = arm_reach_rate(hidden, args.steps), sb3_rate(hidden, args.steps)
-        print(f"{str(hidden):<12} {ours:>18.0f} {theirs:>17.0f} {ours / theirs:>6.2f}")
+        ours = arm_reach_rate(hidden, args.steps, True)
+        eager = arm_reach_rate(hidden, args.steps, False)
+        theirs = sb3_rate(hidden, args.steps)
+        print(f"{str(hidden):<12} {ours:>10.0f} {eager:>7.0f} {theirs:>9.0f} "
+              f"{ours / theirs:>6.2f} {eager / theirs:>12.2f}")
 
 
 if __name__ == "__main__":

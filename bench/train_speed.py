@@ -21,12 +21,13 @@ from arm_reach.training.run import build_learner  # noqa: E402
 from arm_reach.training.stories import drive, run_episode  # noqa: E402
 
 
-def measure(hidden: list[int], steps: int) -> tuple[float, float]:
-    config = load_config("paper", [f"agent.hidden={hidden}", "memory.capacity=200000"])
+def measure(hidden: list[int], steps: int, compile_: bool) -> tuple[float, float]:
+    config = load_config("paper", [f"agent.hidden={hidden}", "memory.capacity=200000",
+                                   f"agent.compile={str(compile_).lower()}"])
     learner = build_learner(config)
     learner.env.task.target_position = np.array([5.0, 0.0, 0.0])  # unreachable: full episodes
     agent = learner.agent.agent
-    drive(run_episode(learner, 0.01, to_main=True), agent)  # warm up past one batch
+    drive(run_episode(learner, 0.01, to_main=True), agent)  # warm up (and compile)
     done, t = 0, time.perf_counter()
     while done < steps:
         done += drive(run_episode(learner, 0.01, to_main=True), agent)[1]
@@ -51,11 +52,12 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, torch {torch.__version__}, "
           f"{args.threads} torch thread(s), batch 64")
-    print(f"{'hidden':<12} {'learning steps/s':>17} {'update ms':>10}")
+    print(f"{'hidden':<12} {'compile':>8} {'learning steps/s':>17} {'update ms':>10}")
     for h in args.hidden or ["400", "400,400"]:
         hidden = [int(x) for x in h.split(",")]
-        loop, ms = measure(hidden, args.steps)
-        print(f"{str(hidden):<12} {loop:>17.0f} {ms:>10.3f}")
+        for compile_ in (True, False):
+            loop, ms = measure(hidden, args.steps, compile_)
+            print(f"{str(hidden):<12} {str(compile_).lower():>8} {loop:>17.0f} {ms:>10.3f}")
 
 
 if __name__ == "__main__":

@@ -20,6 +20,7 @@ agent:
   hidden: [16]
   batch_size: 16
   sigma_episodes: 10
+  compile: false       # tiny networks: compiling would cost more than it saves
 evaluation:
   seed: 7
 layout:

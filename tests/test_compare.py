@@ -113,11 +113,12 @@ trap '"{bindir}/ray" stop --force > /dev/null 2>&1' EXIT
     assert (out / "results.md").is_file()
 
 
-def test_lockstep_members_write_the_runs_that_train_writes(tmp_path):
+@pytest.mark.parametrize("workers", [1, 2])  # in this process; two groups of two processes
+def test_lockstep_members_write_the_runs_that_train_writes(tmp_path, workers):
     over = ["story.count=2", "story.max_episodes=5"]
     out = tmp_path / "lock"
-    assert main(["compare", "smoke", "--seeds", "2", "--lockstep", "--out", str(out), "-q",
-                 *[a for o in over for a in ("--set", o)]]) == 0
+    assert main(["compare", "smoke", "--seeds", "2", "--lockstep", "--workers", str(workers),
+                 "--out", str(out), "-q", *[a for o in over for a in ("--set", o)]]) == 0
     for m in members("smoke", 2, ["baseline", "simplification"], over):
         ref = train(m.config, tmp_path / "ref" / m.name)
         strip = lambda rows: [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]  # noqa

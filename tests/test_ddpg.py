@@ -7,7 +7,7 @@ from arm_reach.agents.ddpg import save_agent
 from arm_reach.config import AgentConfig, Config
 from arm_reach.memory import Batch
 
-CFG = AgentConfig(hidden=(16,), batch_size=4)
+CFG = AgentConfig(hidden=(16,), batch_size=4, compile=False)
 
 
 def batch(rng, n=8, obs=7, act=2, lead=()):
@@ -53,7 +53,7 @@ def test_actions_are_bounded_and_shaped():
 def test_update_matches_an_autograd_reference():
     """One update equals DDPG written with torch.nn + autograd, on the same weights."""
     rng = np.random.default_rng(0)
-    agent = DDPG(7, 2, AgentConfig(hidden=(16,), tau=0.1), seed=1)
+    agent = DDPG(7, 2, AgentConfig(hidden=(16,), tau=0.1, compile=False), seed=1)
     b = batch(rng)
 
     def module(net, tanh):
@@ -99,6 +99,25 @@ def test_update_matches_an_autograd_reference():
                                      for layer in (actor_t[0], actor_t[2])])
     same(agent.critic_target, critic, [(layer.weight.detach(), layer.bias.detach())
                                        for layer in (critic_t[0], critic_t[2])])
+
+
+def test_compiled_update_matches_the_eager_one():
+    """agent.compile=true (the default) runs the same arithmetic, masks included."""
+    rng = np.random.default_rng(5)
+    eager = DDPG(7, 2, CFG, seed=[0, 1, 2])
+    compiled = DDPG(7, 2, AgentConfig(hidden=(16,), batch_size=4, compile=True), seed=[0, 1, 2])
+    for mask in (None, np.array([True, False, True]), None):
+        b = batch(rng, lead=(3,))
+        c_e, a_e = eager.update(b, mask)
+        c_c, a_c = compiled.update(b, mask)
+        np.testing.assert_allclose(c_c, c_e, rtol=1e-4)
+        np.testing.assert_allclose(a_c, a_e, rtol=1e-4)
+    for name in ("actor", "critic", "actor_target", "critic_target"):
+        for p, q in zip(getattr(compiled, name).params(), getattr(eager, name).params()):
+            torch.testing.assert_close(p, q, rtol=1e-4, atol=1e-6)
+    s_e, s_c = eager.state_dict(), compiled.state_dict()
+    assert torch.equal(s_e["critic_opt"]["steps"], s_c["critic_opt"]["steps"])
+    assert s_c["critic_opt"]["steps"][:, 0].tolist() == [3, 2, 3]
 
 
 def test_members_learn_independently():

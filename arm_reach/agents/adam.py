@@ -1,51 +1,29 @@
-"""Adam through torch's fused kernel (`torch._fused_adam_`, the kernel behind
-`torch.optim.Adam(fused=True)`), without `torch.optim`'s per-step Python bookkeeping: on the
-project machine that bookkeeping cost about 0.4 ms a step, half of a whole DDPG update of
-these small networks (docs/PERFORMANCE.md). Same arithmetic as torch.optim.Adam
-(tests/test_ddpg.py checks it against an update written with torch.optim and autograd).
+"""Adam for parameters stacked over M members (leading axis), written as plain tensor
+operations so that `torch.compile` fuses the whole optimiser step into a few loops
+(docs/PERFORMANCE.md). Same arithmetic as torch.optim.Adam (tests/test_ddpg.py checks it
+against an update written with torch.optim and autograd).
 
-Parameters are stacked over M members (leading axis). The kernel runs on per-member views, so
-every member has its own moments and its own step count, and a step may leave members out.
+Every member has its own moments and its own step counts, and a step may leave members out:
+a member whose mask is 0 keeps its parameters, moments and step counts exactly.
 """
 
 from __future__ import annotations
 
-import numpy as np
+from typing import NamedTuple
+
 import torch
 
 
-class FusedAdam:
-    def __init__(self, params: list[torch.Tensor], lr: float, betas: tuple[float, float] = (
-            0.9, 0.999), eps: float = 1e-8):
-        self.params, self.lr, self.betas, self.eps = params, lr, betas, eps
-        self.members = params[0].shape[0]
-        self.exp_avg = [torch.zeros_like(p) for p in params]
-        self.exp_avg_sq = [torch.zeros_like(p) for p in params]
-        self.steps = torch.zeros(self.members, len(params), dtype=torch.float32,
-                                 device=params[0].device)
-        # per-member views, made once (in-place updates keep the storage)
-        self._all = self._views(range(self.members))
+class AdamState(NamedTuple):
+    exp_avg: list[torch.Tensor]
+    exp_avg_sq: list[torch.Tensor]
+    steps: torch.Tensor  # (M, number of parameter tensors), float
 
-    def _views(self, members) -> tuple[list, list, list, list]:
-        n = len(self.params)
-        return ([t[i] for i in members for t in self.params],
-                [t[i] for i in members for t in self.exp_avg],
-                [t[i] for i in members for t in self.exp_avg_sq],
-                [self.steps[i, j] for i in members for j in range(n)])
-
-    @torch.no_grad()
-    def step(self, grads: list[torch.Tensor], mask: np.ndarray | None = None) -> None:
-        """One Adam step for every member, or only those where `mask` is true."""
-        if mask is None:
-            members, (params, avg, avg_sq, steps) = range(self.members), self._all
-        else:
-            members = np.flatnonzero(mask).tolist()
-            params, avg, avg_sq, steps = self._views(members)
-        grads = [g[i] for i in members for g in grads]
-        torch._foreach_add_(steps, 1.0)
-        torch._fused_adam_(params, grads, avg, avg_sq, [], steps, lr=self.lr,
-                           beta1=self.betas[0], beta2=self.betas[1], weight_decay=0.0,
-                           eps=self.eps, amsgrad=False, maximize=False)
+    @staticmethod
+    def zeros(params: list[torch.Tensor]) -> AdamState:
+        return AdamState([torch.zeros_like(p) for p in params],
+                         [torch.zeros_like(p) for p in params],
+                         torch.zeros(params[0].shape[0], len(params), device=params[0].device))
 
     def state_dict(self, member: int | None = None) -> dict:
         """All members, or one member's state shaped as a one-member optimiser's."""
@@ -66,3 +44,20 @@ class FusedAdam:
         if d["steps"].shape != self.steps[sl].shape:
             raise ValueError("optimiser step counts do not match this agent's shape")
         self.steps[sl] = d["steps"]
+
+
+def adam_step(params: list[torch.Tensor], grads: list[torch.Tensor], state: AdamState,
+              mask: torch.Tensor, lr: float, betas: tuple[float, float] = (0.9, 0.999),
+              eps: float = 1e-8) -> None:
+    """One Adam step, in place, for the members where `mask` (shape (M,), 0 or 1) is 1."""
+    beta1, beta2 = betas
+    state.steps.add_(mask.unsqueeze(1))
+    for j, (p, g, m, v) in enumerate(zip(params, grads, state.exp_avg, state.exp_avg_sq)):
+        per_member = (-1,) + (1,) * (p.ndim - 1)
+        on = mask.view(per_member)
+        t = state.steps[:, j].clamp(min=1.0).view(per_member)  # a member never stepped: t = 0
+        m.lerp_(g, (1.0 - beta1) * on)
+        v.mul_(1.0 - (1.0 - beta2) * on).addcmul_(g, g * on, value=1.0 - beta2)
+        step_size = on * lr / (1.0 - beta1 ** t)
+        denom = v.sqrt() / torch.sqrt(1.0 - beta2 ** t) + eps
+        p.sub_(step_size * m / denom)

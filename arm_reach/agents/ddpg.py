@@ -15,7 +15,7 @@ import numpy as np
 import torch
 
 from arm_reach.agents import losses
-from arm_reach.agents.adam import FusedAdam
+from arm_reach.agents.adam import AdamState, adam_step
 from arm_reach.agents.networks import MLP, backward, forward, init_mlp
 from arm_reach.config import AgentConfig, Config, from_dict, to_dict
 from arm_reach.errors import NonFiniteLossError
@@ -38,6 +38,36 @@ def _member(net: MLP, i: int) -> MLP:
     return MLP([w[i:i + 1] for w in net.weights], [b[i:i + 1] for b in net.biases], net.tanh_out)
 
 
+def learn(actor: MLP, critic: MLP, actor_target: MLP, critic_target: MLP,
+          actor_opt: AdamState, critic_opt: AdamState, obs: torch.Tensor, action: torch.Tensor,
+          reward: torch.Tensor, next_obs: torch.Tensor, terminal: torch.Tensor,
+          on: torch.Tensor, cfg: AgentConfig) -> tuple[torch.Tensor, torch.Tensor]:
+    """The DDPG update of every member where `on` (M,) is 1, in place; batch tensors are
+    (M, B, ...). Returns the per-member critic and actor losses (of the gradients taken)."""
+    n, obs_dim = obs.shape[1], obs.shape[2]
+    # critic: minimise mean (Q(s, a) - y)^2, y = r + gamma (1 - terminal) Q'(s', mu'(s'))
+    next_a, _ = forward(actor_target, next_obs)
+    next_q, _ = forward(critic_target, torch.cat([next_obs, next_a], -1))
+    y = losses.critic_target(reward, terminal, next_q.squeeze(-1), cfg.gamma)
+    q, cache = forward(critic, torch.cat([obs, action], -1))
+    err = q.squeeze(-1) - y
+    grads, _ = backward(critic, cache, q, (2.0 / n) * err.unsqueeze(-1))
+    adam_step(critic.params(), grads, critic_opt, on, cfg.critic_lr)
+
+    # actor: ascend Q(s, mu(s)) through the updated critic
+    a, a_cache = forward(actor, obs)
+    q_pi, c_cache = forward(critic, torch.cat([obs, a], -1))
+    _, dx = backward(critic, c_cache, q_pi, torch.full_like(q_pi, -1.0 / n),
+                     need_params=False, need_input=True)
+    grads, _ = backward(actor, a_cache, a, dx[..., obs_dim:])
+    adam_step(actor.params(), grads, actor_opt, on, cfg.actor_lr)
+
+    tau = on * cfg.tau  # masked members keep their targets
+    for target, source in ((actor_target, actor), (critic_target, critic)):
+        losses.soft_update(target.params(), source.params(), tau)
+    return losses.critic_loss(q.squeeze(-1), y), losses.actor_loss(q_pi.squeeze(-1))
+
+
 class DDPG:
     """DDPG for `len(seeds)` members (one seed each: a member is initialised exactly as a
     one-member agent with that seed)."""
@@ -57,10 +87,13 @@ class DDPG:
                                     self.device))
         self.actor, self.critic = _stack(actors), _stack(critics)
         self.actor_target, self.critic_target = _copy(self.actor), _copy(self.critic)
-        self._pairs = [(self.actor_target.params(), self.actor.params()),
-                       (self.critic_target.params(), self.critic.params())]
-        self.actor_opt = FusedAdam(self.actor.params(), lr=config.actor_lr)
-        self.critic_opt = FusedAdam(self.critic.params(), lr=config.critic_lr)
+        self.actor_opt = AdamState.zeros(self.actor.params())
+        self.critic_opt = AdamState.zeros(self.critic.params())
+        self._all_on = torch.ones(self.members, device=self.device)
+        # one compiled program for the whole update: the small networks' cost is per-operation
+        # overhead and passes over memory, which compilation fuses (docs/PERFORMANCE.md)
+        self._learn = torch.compile(learn, fullgraph=True, dynamic=False) if config.compile \
+            else learn
 
     def _tensor(self, x: np.ndarray, ndim: int) -> torch.Tensor:
         """A batch array on the device, with the member axis first (added when M = 1)."""
@@ -86,37 +119,12 @@ class DDPG:
         obs, action, next_obs = (self._tensor(x, 2) for x in (batch.obs, batch.action,
                                                               batch.next_obs))
         reward, terminal = (self._tensor(x, 1) for x in (batch.reward, batch.terminal))
-        cfg, n = self.config, obs.shape[1]
-
-        # critic: minimise mean (Q(s, a) - y)^2, y = r + gamma (1 - terminal) Q'(s', mu'(s'))
-        next_a, _ = forward(self.actor_target, next_obs)
-        next_q, _ = forward(self.critic_target, torch.cat([next_obs, next_a], -1))
-        y = losses.critic_target(reward, terminal, next_q.squeeze(-1), cfg.gamma)
-        q, cache = forward(self.critic, torch.cat([obs, action], -1))
-        err = q.squeeze(-1) - y
-        grads, _ = backward(self.critic, cache, q, (2.0 / n) * err.unsqueeze(-1))
-        self.critic_opt.step(grads, mask)
-
-        # actor: ascend Q(s, mu(s)) through the updated critic
-        a, a_cache = forward(self.actor, obs)
-        q_pi, c_cache = forward(self.critic, torch.cat([obs, a], -1))
-        _, dx = backward(self.critic, c_cache, q_pi, torch.full_like(q_pi, -1.0 / n),
-                         need_params=False, need_input=True)
-        grads, _ = backward(self.actor, a_cache, a, dx[..., self.obs_dim:])
-        self.actor_opt.step(grads, mask)
-
-        if mask is None:
-            for target, source in self._pairs:
-                losses.soft_update(target, source, cfg.tau)
-        else:
-            keep = np.flatnonzero(mask).tolist()
-            for target, source in self._pairs:
-                losses.soft_update([p[i] for i in keep for p in target],
-                                   [p[i] for i in keep for p in source], cfg.tau)
-        c_loss = losses.critic_loss(q.squeeze(-1), y)  # the gradients above are of these
-        a_loss = losses.actor_loss(q_pi.squeeze(-1))
-        checked = c_loss + a_loss if mask is None else (c_loss + a_loss)[torch.from_numpy(
-            np.asarray(mask, bool))]
+        on = (self._all_on if mask is None else
+              torch.as_tensor(np.asarray(mask, np.float32), device=self.device))
+        c_loss, a_loss = self._learn(self.actor, self.critic, self.actor_target,
+                                     self.critic_target, self.actor_opt, self.critic_opt,
+                                     obs, action, reward, next_obs, terminal, on, self.config)
+        checked = c_loss + a_loss if mask is None else (c_loss + a_loss)[on > 0]
         if not math.isfinite(float(checked.sum())):  # NaN and inf propagate
             raise NonFiniteLossError(f"non-finite loss (critic {c_loss.tolist()}, "
                                      f"actor {a_loss.tolist()})")

@@ -22,6 +22,9 @@ def actor_loss(q_of_policy: torch.Tensor) -> torch.Tensor:
 
 
 @torch.no_grad()
-def soft_update(target: list[torch.Tensor], source: list[torch.Tensor], tau: float) -> None:
-    """theta' <- tau theta + (1 - tau) theta' for every pair of tensors."""
-    torch._foreach_lerp_(target, source, tau)
+def soft_update(target: list[torch.Tensor], source: list[torch.Tensor],
+                tau: float | torch.Tensor) -> None:
+    """theta' <- tau theta + (1 - tau) theta' for every pair of tensors; a tensor `tau` of
+    shape (M,) gives each member (leading axis) its own rate."""
+    for t, s in zip(target, source):
+        t.lerp_(s, tau if isinstance(tau, float) else tau.view((-1,) + (1,) * (t.ndim - 1)))
