@@ -92,8 +92,9 @@ class DDPG:
         self._all_on = torch.ones(self.members, device=self.device)
         # one compiled program for the whole update: the small networks' cost is per-operation
         # overhead and passes over memory, which compilation fuses (docs/PERFORMANCE.md)
-        self._learn = torch.compile(learn, fullgraph=True, dynamic=False) if config.compile \
-            else learn
+        # (cpp_wrapper: the compiled program's own calls are made from C++, not Python)
+        self._learn = torch.compile(learn, fullgraph=True, dynamic=False,
+                                    options={"cpp_wrapper": True}) if config.compile else learn
 
     def _tensor(self, x: np.ndarray, ndim: int) -> torch.Tensor:
         """A batch array on the device, with the member axis first (added when M = 1)."""
