@@ -45,7 +45,9 @@ def forward(net: MLP, x: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor]
     last = len(net.weights) - 1
     for i, (w, b) in enumerate(zip(net.weights, net.biases)):
         inputs.append(h)
-        h = torch.baddbmm(b, h, w)
+        # compiled, the bias add fuses into the next kernel, where baddbmm would first copy the
+        # broadcast bias into its output (a quarter of the compiled update); eagerly, baddbmm
+        h = torch.bmm(h, w) + b if torch.compiler.is_compiling() else torch.baddbmm(b, h, w)
         if i < last:
             h = torch.relu_(h)
         elif net.tanh_out:
