@@ -197,6 +197,9 @@ def test_packaged_configs_compose():
     assert load_config("paper-deep").agent.hidden == (400, 400)
     for name in ("quick", "smoke"):
         load_config(name)
+    six, quick6 = load_config("arm_6dof"), load_config("quick_6dof")
+    assert quick6.env == six.env and quick6.curriculum == six.curriculum
+    assert quick6.story == load_config("quick").story  # quick's cut, on the 6-DoF arm
     assert Path(__file__).parent.parent.joinpath("configs", "baseline.yaml").read_text().count(
         "\n") < 6  # a composition, not a copy
 
