@@ -84,7 +84,10 @@ def _plot_per_story(runs: dict, col: str, ylabel: str, title: str, path: Path,
         x = np.arange(1, m.shape[1] + 1)
         mean = np.array([_nanmean(m[:, j]) for j in range(m.shape[1])])
         ci = np.array([bootstrap_ci(m[:, j], rng) for j in range(m.shape[1])])
-        ax.plot(x, mean, marker="o", ms=3, color=COLORS.get(cond), label=f"{cond} (n={len(rs)})")
+        reached = [sum(len(r["stories"]) > j for r in rs) for j in range(m.shape[1])]
+        n = (f"n={reached[0]}" if min(reached) == max(reached) else  # runs still going
+             f"n={reached[0]}, {reached[-1]} by story {len(reached)}")
+        ax.plot(x, mean, marker="o", ms=3, color=COLORS.get(cond), label=f"{cond} ({n})")
         ax.fill_between(x, ci[:, 0], ci[:, 1], color=COLORS.get(cond), alpha=0.2, lw=0)
     from matplotlib.ticker import MaxNLocator
     ax.xaxis.set_major_locator(MaxNLocator(integer=True))
