@@ -65,12 +65,13 @@ def stories_done(out: Path, names: list[str]) -> int:
     return total
 
 
-def run_group(group: list[Member], out: Path) -> list[str]:
-    """Train (or resume) these members in lockstep in this process, with one batched agent."""
+def run_group(group: list[Member], out: Path,
+              on_finish: Callable[[int], None] | None = None) -> list[str]:
+    """Train (or resume) these members (none finished) in lockstep in this process, with one
+    batched agent; `on_finish(i)` when member i is done."""
     from arm_reach.training.lockstep import run_lockstep
-    todo = [m for m in group if m.status(out) != "done"]
-    if todo:
-        run_lockstep([(m.config, out / m.name, m.status(out) == "resume") for m in todo])
+    run_lockstep([(m.config, out / m.name, m.status(out) == "resume") for m in group],
+                 on_finish)
     return [m.name for m in group]
 
 
@@ -113,11 +114,9 @@ def compare(todo: list[Member], out: Path, workers: int = 2, backend: str = "loc
     if lockstep and backend != "local":
         raise ValueError("--lockstep runs on this machine: use it with --backend local")
     if lockstep and workers == 1:
-        from arm_reach.training.lockstep import run_lockstep
         finished = []
-        run_lockstep([(m.config, out / m.name, m.status(out) == "resume") for m in todo],
-                     on_finish=lambda i: (finished.append(i), on_progress and on_progress(
-                         len(finished), len(todo) - len(finished))))
+        run_group(todo, out, on_finish=lambda i: (finished.append(i), on_progress and on_progress(
+            len(finished), len(todo) - len(finished))))
     elif backend == "local":
         run_local(todo, out, workers, on_progress, lockstep)
     elif backend == "ray":

@@ -20,10 +20,8 @@ os.environ.setdefault("MUJOCO_GL", "disable")
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
-from arm_reach.agents import DDPG  # noqa: E402
 from arm_reach.config import load_config  # noqa: E402
-from arm_reach.training.lockstep import drive_lockstep  # noqa: E402
-from arm_reach.training.run import build_learner, torch_seed  # noqa: E402
+from arm_reach.training.lockstep import build_lockstep, drive_lockstep  # noqa: E402
 from arm_reach.training.stories import run_episode  # noqa: E402
 
 
@@ -45,10 +43,7 @@ def group_rate(members: int, hidden: list[int], ticks: int, compile_: bool, thre
                                      "memory.capacity=100000",
                                      f"agent.compile={str(compile_).lower()}"])
                for s in range(seed0, seed0 + members)]
-    probe = build_learner(configs[0])
-    agent = DDPG(probe.agent.obs_dim, probe.agent.action_dim, configs[0].agent,
-                 seed=[torch_seed(c) for c in configs])
-    learners = [build_learner(c, agent.member(i)) for i, c in enumerate(configs)]
+    agent, learners = build_lockstep(configs)
     for lr in learners:
         lr.env.task.target_position = np.array([5.0, 0.0, 0.0])
     drive_lockstep([endless(lr, 200) for lr in learners], agent)  # warm up (and compile)

@@ -38,6 +38,15 @@ def _member(net: MLP, i: int) -> MLP:
     return MLP([w[i:i + 1] for w in net.weights], [b[i:i + 1] for b in net.biases], net.tanh_out)
 
 
+@torch.no_grad()
+def _act(actor: MLP, obs: np.ndarray, device: torch.device) -> np.ndarray:
+    """The actor's actions for obs of shape (..., d), the leading axes member-major."""
+    x = torch.as_tensor(obs, dtype=torch.float32, device=device)
+    members, obs_dim = actor.weights[0].shape[:2]
+    y, _ = forward(actor, x.reshape(members, -1, obs_dim))
+    return y.reshape(*x.shape[:-1], y.shape[-1]).cpu().numpy().astype(np.float64)
+
+
 def learn(actor: MLP, critic: MLP, actor_target: MLP, critic_target: MLP,
           actor_opt: AdamState, critic_opt: AdamState, obs: torch.Tensor, action: torch.Tensor,
           reward: torch.Tensor, next_obs: torch.Tensor, terminal: torch.Tensor,
@@ -101,13 +110,10 @@ class DDPG:
         t = torch.as_tensor(x, dtype=torch.float32, device=self.device)
         return t.unsqueeze(0) if t.ndim == ndim else t
 
-    @torch.no_grad()
     def act(self, obs: np.ndarray) -> np.ndarray:
         """Noise-free actions, same leading shape as `obs`: (d,) or (B, d) when M = 1;
         (M, d) or (M, B, d) for M members."""
-        x = torch.as_tensor(obs, dtype=torch.float32, device=self.device)
-        y, _ = forward(self.actor, x.reshape(self.members, -1, self.obs_dim))
-        return y.reshape(*x.shape[:-1], self.action_dim).cpu().numpy().astype(np.float64)
+        return _act(self.actor, obs, self.device)
 
     def member(self, i: int) -> MemberView:
         return MemberView(self, i)
@@ -166,11 +172,8 @@ class MemberView:
         self.obs_dim, self.action_dim, self.config = agent.obs_dim, agent.action_dim, agent.config
         self.members = 1
 
-    @torch.no_grad()
     def act(self, obs: np.ndarray) -> np.ndarray:
-        x = torch.as_tensor(obs, dtype=torch.float32, device=self.agent.device)
-        y, _ = forward(_member(self.agent.actor, self.i), x.reshape(1, -1, self.obs_dim))
-        return y.reshape(*x.shape[:-1], self.action_dim).cpu().numpy().astype(np.float64)
+        return _act(_member(self.agent.actor, self.i), obs, self.agent.device)
 
     def state_dict(self) -> dict:
         return self.agent.state_dict(self.i)

@@ -57,6 +57,15 @@ def drive_lockstep(runs: list[Requests], agent: DDPG,
     return results
 
 
+def build_lockstep(configs: list[Config]) -> tuple[DDPG, list]:
+    """One batched agent for every config (they share agent.* and env.arm), and one learner per
+    config driving its member."""
+    probe = build_learner(configs[0])
+    agent = DDPG(probe.agent.obs_dim, probe.agent.action_dim, configs[0].agent,
+                 seed=[torch_seed(c) for c in configs])
+    return agent, [build_learner(c, agent.member(i)) for i, c in enumerate(configs)]
+
+
 def run_lockstep(members: list[tuple[Config, Path, bool]],
                  on_finish: Callable[[int], None] | None = None) -> list[Path]:
     """Train (or resume) every (config, run_dir, resume) member in lockstep."""
@@ -67,10 +76,7 @@ def run_lockstep(members: list[tuple[Config, Path, bool]],
             raise ConfigError("lockstep members must share agent.* and env.arm (they share one "
                               "batched network); differing members can run with --workers")
     torch.set_num_threads(first.torch_threads)
-    probe = build_learner(first)
-    agent = DDPG(probe.agent.obs_dim, probe.agent.action_dim, first.agent,
-                 seed=[torch_seed(c) for c in configs])
-    learners = [build_learner(c, agent.member(i)) for i, c in enumerate(configs)]
+    agent, learners = build_lockstep(configs)
     runs = [run_member(lr, run_dir, resume) for lr, (_, run_dir, resume)
             in zip(learners, members)]
     return drive_lockstep(runs, agent, on_finish)
