@@ -9,6 +9,7 @@ naming the dotted key and what is allowed.
 from __future__ import annotations
 
 import dataclasses
+import re
 import types
 import typing
 from dataclasses import dataclass, field
@@ -22,6 +23,27 @@ from arm_reach.resources import data_dir
 
 class ConfigError(ValueError):
     """A configuration that cannot be run; the message names the dotted key."""
+
+
+class _Loader(yaml.SafeLoader):
+    """YAML as people write configs: `1e-3` is a float (YAML 1.1 reads it as a string), and
+    only true/false are booleans (`yes`, `on`, `no`, `off` stay strings, and a bool field
+    refuses them by name)."""
+
+
+_BOOL, _FLOAT = "tag:yaml.org,2002:bool", "tag:yaml.org,2002:float"
+_Loader.yaml_implicit_resolvers = {
+    k: [(tag, rx) for tag, rx in v if tag != _BOOL]
+    for k, v in yaml.SafeLoader.yaml_implicit_resolvers.items()}
+_Loader.add_implicit_resolver(_BOOL, re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"),
+                              list("tTfF"))
+_Loader.add_implicit_resolver(_FLOAT, re.compile(r"^[-+]?[0-9][0-9_]*(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
+                              list("-+0123456789"))
+
+
+def read_yaml(text: str) -> Any:
+    """Parse config YAML (see `_Loader`)."""
+    return yaml.load(text, Loader=_Loader)
 
 
 def _f(default: Any, help: str, lo: float | None = None, hi: float | None = None,
@@ -41,6 +63,8 @@ class EnvConfig:
     step_penalty: float = _f(0.001, "cost of every other step (reward -step_penalty)", lo=0)
     action_deg: float = _f(1.0, "servo set-point change per step at |action| = 1, degrees",
                            lo=0, lo_open=True)
+    observe_size: bool = _f(False, "a variant: append the target radius over the reach to the "
+                            "observation (the paper's eq. 3 has no size)")
 
 
 @dataclass(frozen=True)
@@ -83,15 +107,29 @@ class CurriculumConfig:
 class StoryConfig:
     count: int | None = _f(None, "stories to run (first N of the shuffled training targets); "
                            "null: all", lo=1)
-    reliable_successes: int = _f(20, "successes at s_min that start the fine-tune phase", lo=1)
+    end_rule: Literal["consecutive", "cumulative"] = _f(
+        "consecutive", "consecutive: reliable_successes successes at s_min in a row start the "
+        "fine-tune phase (a failure or an episode above s_min resets the count; the paper's "
+        "text); cumulative: that many successes at s_min over the whole story (kept for "
+        "comparison)")
+    reliable_successes: int = _f(20, "successes at s_min (see end_rule) that start the "
+                                 "fine-tune phase", lo=1)
     fine_tune_episodes: int = _f(50, "episodes at s_min after that, then the story ends", lo=0)
-    max_episodes: int = _f(1500, "a story still running after this many episodes ends unsolved",
-                           lo=1)
+    max_steps: int | None = _f(None, "a story not solved after this many learning steps ends "
+                               "unsolved (checked after each episode; the same for both "
+                               "conditions); null: no step cap", lo=1)
+    max_episodes: int = _f(1500, "a story not solved after this many episodes ends unsolved "
+                           "(a backstop to max_steps)", lo=1)
 
 
 @dataclass(frozen=True)
 class MemoryConfig:
     capacity: int = _f(1_000_000, "transitions held by each of the main and local memory", lo=1)
+    relabel_size: bool = _f(False, "a variant of the paper's method: when a batch is sampled, "
+                            "recompute each transition's reward and terminal for the target "
+                            "size of the episode now running (from its stored fingertip-to-"
+                            "target distance), so that successes stored at a larger size stop "
+                            "teaching the critic")
 
 
 @dataclass(frozen=True)
@@ -201,6 +239,8 @@ def _convert(tp: Any, value: Any, key: str) -> Any:
         return tuple(_convert(inner, v, f"{key}[{i}]") for i, v in enumerate(value))
     if tp is float and isinstance(value, (int, float)) and not isinstance(value, bool):
         return float(value)
+    if tp is int and isinstance(value, float) and value.is_integer():
+        return int(value)  # 1e6 written for a count
     if tp in (int, str, bool) and type(value) is tp:
         return value
     raise ConfigError(f"{key}: expected {_type_name(tp)}, got {value!r}")
@@ -259,7 +299,7 @@ def _load_yaml(path: Path, seen: tuple[Path, ...] = ()) -> dict:
     if path in seen:
         raise ConfigError(f"base: {path} includes itself")
     try:
-        data = yaml.safe_load(path.read_text()) or {}
+        data = read_yaml(path.read_text()) or {}
     except yaml.YAMLError as e:
         raise ConfigError(f"{path}: not valid YAML: {e}") from None
     if not isinstance(data, dict):
@@ -278,7 +318,7 @@ def parse_override(text: str) -> dict:
     key, sep, raw = text.partition("=")
     if not sep or not key:
         raise ConfigError(f"--set {text!r}: expected key.sub=value")
-    value = yaml.safe_load(raw) if raw.strip() else None
+    value = read_yaml(raw) if raw.strip() else None
     out: dict = {}
     node = out
     parts = key.strip().split(".")

@@ -1,7 +1,10 @@
 """The target size controller (paper eq. 1 and 2) and the story's phases (SPEC sections 4, 6).
 
 Plain Python: it knows nothing of MuJoCo or torch. One controller runs one story: ask
-`next_size()` before each episode, tell `record(success)` after it, stop when `done`.
+`next_size()` before each episode, tell `record(success, steps)` after it, stop when `done`.
+The story's end (SPEC section 6): `reliable_successes` successes at S_min in a row
+(`end_rule: consecutive`, the paper's) or in all (`cumulative`) start the fine-tune phase; a
+story not solved within `max_steps` learning steps or `max_episodes` episodes ends unsolved.
 The baseline condition is the same controller with S_max = S_min, so the target never grows.
 """
 
@@ -24,8 +27,10 @@ class TargetSizeController:
         self.episode = 0  # E_N: episodes finished in this story
         self.size = curriculum.s_min  # T_S of the current episode
         self.outcomes: deque[int] = deque(maxlen=curriculum.window)  # 1 success, 0 failure
-        self.successes_at_min = 0
+        self.steps = 0  # learning steps of this story
+        self.successes_at_min = 0  # in a row (consecutive) or in all (cumulative)
         self.fine_tune_left: int | None = None  # None until the fine-tune phase starts
+        self.fine_tune_successes = 0
 
     # --- eq. 1: moving average of success ---------------------------------------------------
     def mas(self) -> float:
@@ -53,16 +58,20 @@ class TargetSizeController:
     def at_min(self) -> bool:
         return self.size <= self.c.s_min + _EPS
 
-    def record(self, success: bool) -> None:
-        """The outcome of the episode that ran at the last `next_size()`."""
+    def record(self, success: bool, steps: int = 0) -> None:
+        """The outcome and length of the episode that ran at the last `next_size()`."""
         self.outcomes.append(int(success))
         self.episode += 1
+        self.steps += steps
         if self.fine_tune_left is not None:
             self.fine_tune_left -= 1
+            self.fine_tune_successes += int(success)
         elif success and self.at_min():
             self.successes_at_min += 1
             if self.successes_at_min >= self.story.reliable_successes:
                 self.fine_tune_left = self.story.fine_tune_episodes
+        elif self.story.end_rule == "consecutive":
+            self.successes_at_min = 0  # a failure, or an episode above S_min
 
     @property
     def solved(self) -> bool:
@@ -70,12 +79,21 @@ class TargetSizeController:
         return self.fine_tune_left is not None
 
     @property
+    def reliability(self) -> float:
+        """Success rate of the fine-tune episodes run so far (NaN before the phase starts)."""
+        ran = self.story.fine_tune_episodes - self.fine_tune_left if self.solved else 0
+        return self.fine_tune_successes / ran if ran else float("nan")
+
+    @property
     def done(self) -> bool:
-        return ((self.solved and self.fine_tune_left <= 0)
-                or self.episode >= self.story.max_episodes)
+        if self.solved:
+            return self.fine_tune_left <= 0
+        cap = self.story.max_steps
+        return self.episode >= self.story.max_episodes or (cap is not None and self.steps >= cap)
 
     # --- persistence ----------------------------------------------------------------------
-    _STATE = ("episode", "size", "successes_at_min", "fine_tune_left")
+    _STATE = ("episode", "size", "steps", "successes_at_min", "fine_tune_left",
+              "fine_tune_successes")
 
     def state_dict(self) -> dict:
         return {**{k: getattr(self, k) for k in self._STATE}, "outcomes": list(self.outcomes)}

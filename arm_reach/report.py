@@ -67,7 +67,7 @@ def _column(runs: list[dict], col: str) -> np.ndarray:
     for i, r in enumerate(runs):
         for j, row in enumerate(r["stories"]):
             try:
-                m[i, j] = float(row[col])
+                m[i, j] = float(row.get(col))
             except (TypeError, ValueError):
                 pass
     return m
@@ -136,6 +136,42 @@ def _fmt_ci(mean: float, lo: float, hi: float, digits: int = 0) -> str:
     return f"{mean:,.{digits}f} [{lo:,.{digits}f}, {hi:,.{digits}f}]"
 
 
+def _rules(runs: dict) -> str:
+    """The story end rule and caps, from the runs' resolved configs."""
+    from arm_reach.config import read_yaml
+    seen = set()
+    for rs in runs.values():
+        for r in rs:
+            path = r["dir"] / "config.yaml"
+            st = read_yaml(path.read_text()).get("story", {}) if path.is_file() else {}
+            seen.add((st.get("end_rule", "cumulative"), st.get("max_steps"),
+                      st.get("max_episodes")))
+    return "; ".join(f"end rule `{rule}`, cap {cap or 'none'} learning steps and {eps} "
+                     "episodes per story" for rule, cap, eps in sorted(seen, key=str))
+
+
+def _per_story(runs: dict, n_st: int) -> list[str]:
+    """Per story and condition: stories solved, learning steps, reliability."""
+    conds = sorted(runs)
+    head = "| story | " + " | ".join(f"{c}: solved, steps, reliability" for c in conds) + " |"
+    lines = ["Per story (mean over the runs that reached it):", "", head,
+             "| --- |" + " --- |" * len(conds)]
+    for j in range(max(len(r["stories"]) for rs in runs.values() for r in rs)):
+        cells = []
+        for c in conds:
+            rows = [r["stories"][j] for r in runs[c] if len(r["stories"]) > j]
+            if not rows:
+                cells.append("-")
+                continue
+            solved = sum(row["solved"] == "1" for row in rows)
+            steps = np.mean([float(row["steps"]) for row in rows])
+            rel = _nanmean(np.array([float(row.get("reliability") or "nan") for row in rows]))
+            cells.append(f"{solved}/{len(rows)}, {steps:,.0f}, "
+                         f"{'-' if not math.isfinite(rel) else f'{rel:.2f}'}")
+        lines.append(f"| {j + 1} | " + " | ".join(cells) + " |")
+    return [*lines, ""]
+
+
 def report(out: Path, figures: Path | None = None, story_for_fig4: int = 0,
            seed: int = 0) -> Path:
     """Draw figure4..7.png and write results.md in `out` (figures in `figures` if given)."""
@@ -150,11 +186,14 @@ def report(out: Path, figures: Path | None = None, story_for_fig4: int = 0,
                     "Figure 6: test-target success", figures / "figure6_test_success.png", rng)
     _plot_per_story(runs, "cum_steps", "cumulative learning steps",
                     "Figure 7: cumulative learning steps", figures / "figure7_cum_steps.png", rng)
+    _plot_per_story(runs, "reliability", "fine-tune success (solved stories)",
+                    "Reliability: success in the fine-tune episodes",
+                    figures / "figure8_reliability.png", rng)
 
     lines = ["| condition | runs (done) | stories | cumulative learning steps at the last story "
              "| final train success | final test success | unsolved stories "
-             "| wall time per run (min) |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+             "| reliability | wall time per run (min) |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     last_cum = {}
     # every figure of the table is taken at the last story that every run has reached
     n_st = min(len(r["stories"]) for rs in runs.values() for r in rs)
@@ -166,22 +205,28 @@ def report(out: Path, figures: Path | None = None, story_for_fig4: int = 0,
         unsolved = np.array([sum(row["solved"] != "1" for row in r["stories"][:n_st])
                              for r in rs], float)
         wall = np.array([sum(float(row["wall_s"]) for row in r["stories"]) / 60 for r in rs])
+        rel = np.array([_nanmean(v) for v in _column(rs, "reliability")[:, :n_st]])
         lines.append(
             f"| {cond} | {len(rs)} ({sum(r['done'] for r in rs)}) | {n_st} "
             f"| {_fmt_ci(cum.mean(), *bootstrap_ci(cum, rng))} "
             f"| {_fmt_ci(_nanmean(tr), *bootstrap_ci(tr, rng), 2)} "
             f"| {_fmt_ci(_nanmean(te), *bootstrap_ci(te, rng), 2)} "
             f"| {_fmt_ci(unsolved.mean(), *bootstrap_ci(unsolved, rng), 1)} "
+            f"| {_fmt_ci(_nanmean(rel), *bootstrap_ci(rel, rng), 2)} "
             f"| {_fmt_ci(wall.mean(), *bootstrap_ci(wall, rng), 1)} |")
-    text = ["# Comparison", "", f"Runs in `{out}`; mean over seeds with a 95 % bootstrap interval "
-            f"(2,000 resamples of the seeds), at story {n_st}, the last story that every run "
-            "has finished.", "", *lines, ""]
+    text = ["# Comparison", "", f"Runs in `{out}`; {_rules(runs)}. Mean over seeds with a 95 % "
+            f"bootstrap interval (2,000 resamples of the seeds), at story {n_st}, the last story "
+            "that every run has finished. Unsolved stories count with the steps they ran to "
+            "their cap; reliability is the success rate of a solved story's fine-tune episodes, "
+            "averaged over the run's solved stories.", "", *lines, ""]
     if {"baseline", "simplification"} <= set(last_cum):
         r, lo, hi = ratio_ci(last_cum["simplification"], last_cum["baseline"], rng)
         text += [f"Cumulative learning steps, simplification / baseline: **{r:.2f}** "
                  f"[{lo:.2f}, {hi:.2f}] (the paper reports about 0.5).", ""]
+    text += _per_story(runs, n_st)
     text += ["Figures: `figure4_target_size.png`, `figure5_train_success.png`, "
-             "`figure6_test_success.png`, `figure7_cum_steps.png`.", ""]
+             "`figure6_test_success.png`, `figure7_cum_steps.png`, `figure8_reliability.png`.",
+             ""]
     path = out / "results.md"
     atomic_write_text(path, "\n".join(text))
     return path

@@ -1,5 +1,6 @@
-"""Learning steps per second of M members trained in lockstep (environment, memories, action
-selection and one batched update per step), against one member alone. With --processes P the
+"""Learning steps per second of M members trained in lockstep on the batched engine
+(environment, memories, action selection and one batched update per step), against one
+member alone (the same engine, M = 1). With --processes P the
 M members are dealt into P lockstep groups, one process each (what `compare --lockstep
 --workers P` does), and the figure is their sum over the same timed interval.
 
@@ -21,16 +22,17 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
 from arm_reach.config import load_config  # noqa: E402
-from arm_reach.training.lockstep import build_lockstep, drive_lockstep  # noqa: E402
-from arm_reach.training.stories import run_episode  # noqa: E402
+from arm_reach.training.batched import drive_batched  # noqa: E402
+from arm_reach.training.lockstep import build_lockstep  # noqa: E402
+from arm_reach.training.stories import Episode  # noqa: E402
 
 
-def endless(learner, ticks: int):
-    """Full-length episodes at an unreachable target until at least `ticks` steps have run;
+def endless(ticks: int):
+    """Full-length episodes (at an unreachable target) until at least `ticks` steps have run;
     returns the steps run (whole episodes)."""
     done = 0
     while done < ticks:
-        done += (yield from run_episode(learner, 0.01, to_main=True))[1]
+        done += (yield Episode(0.01, True, 0.05))[1]
     return done
 
 
@@ -46,11 +48,11 @@ def group_rate(members: int, hidden: list[int], ticks: int, compile_: bool, thre
     agent, learners = build_lockstep(configs)
     for lr in learners:
         lr.env.task.target_position = np.array([5.0, 0.0, 0.0])
-    drive_lockstep([endless(lr, 200) for lr in learners], agent)  # warm up (and compile)
+    drive_batched([endless(200) for _ in learners], learners, agent)  # warm up (and compile)
     if barrier is not None:
         barrier.wait()
     t = time.time()
-    steps = drive_lockstep([endless(lr, ticks) for lr in learners], agent)
+    steps = drive_batched([endless(ticks) for _ in learners], learners, agent)
     return sum(steps), t, time.time()
 
 

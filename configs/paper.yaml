@@ -15,9 +15,11 @@ curriculum:
   delta_minus: 0.003    # SPEC: 0.002
 story:
   count: null          # all 72 training targets
+  end_rule: consecutive   # 20 successes at s_min in a row (the paper's text, SPEC section 6)
   reliable_successes: 20
   fine_tune_episodes: 50
-  max_episodes: 1500
+  max_steps: 300000    # learning steps; the same cap for both conditions (docs/RESULTS.md)
+  max_episodes: 1500   # backstop
 memory:
   capacity: 1000000
 agent:

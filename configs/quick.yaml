@@ -1,6 +1,5 @@
 # A reduced protocol: the paper's settings on the first 3 stories of the shuffled training
-# targets, each story capped at 400 episodes, so that a run finishes in minutes on one core.
+# targets with the paper's story rule and caps.
 base: paper.yaml
 story:
   count: 3
-  max_episodes: 400

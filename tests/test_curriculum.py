@@ -6,6 +6,7 @@ from arm_reach.curriculum import ADAPT, FINE_TUNE, INIT, TargetSizeController
 C = CurriculumConfig(episode_threshold=3, window=4, performance_threshold=0.75, s_min=0.01,
                      s_max=0.02, delta_plus=0.004, delta_minus=0.002)
 S = StoryConfig(reliable_successes=2, fine_tune_episodes=3, max_episodes=100)
+BASE = CurriculumConfig(**{**C.__dict__, "condition": "baseline"})  # always at S_min
 
 
 def run(outcomes, curriculum=C, story=S):
@@ -81,3 +82,53 @@ def test_state_round_trip():
         assert other.next_size() == ctl.next_size() and other.phase == ctl.phase
         other.record(True)
         ctl.record(True)
+
+
+def test_consecutive_rule_resets_the_count_on_a_failure():
+    story = StoryConfig(reliable_successes=3, fine_tune_episodes=2, max_episodes=100)
+    _, ctl = run([1, 1, 0, 1, 1], curriculum=BASE, story=story)  # all at S_min
+    assert ctl.successes_at_min == 2 and not ctl.solved
+    ctl.record(True)
+    assert ctl.solved
+
+
+def test_cumulative_rule_counts_over_the_story():
+    story = StoryConfig(end_rule="cumulative", reliable_successes=3, fine_tune_episodes=2,
+                        max_episodes=100)
+    _, ctl = run([1, 1, 0, 1], curriculum=BASE, story=story)
+    assert ctl.solved and ctl.successes_at_min == 3
+
+
+def test_episodes_above_s_min_reset_the_consecutive_count():
+    story = StoryConfig(reliable_successes=2, fine_tune_episodes=2, max_episodes=100)
+    ctl = TargetSizeController(C, story)
+    ctl.next_size()
+    ctl.record(True)  # one success at S_min
+    ctl.size = 0.014  # the next episode ran above S_min
+    ctl.record(True)
+    assert ctl.successes_at_min == 0 and not ctl.solved
+
+
+def test_step_cap_ends_an_unsolved_story_but_not_a_fine_tune():
+    story = StoryConfig(reliable_successes=2, fine_tune_episodes=3, max_episodes=100,
+                        max_steps=250)
+    ctl = TargetSizeController(C, story)
+    for _ in range(2):
+        ctl.next_size()
+        ctl.record(False, 100)
+    assert not ctl.done
+    ctl.next_size()
+    ctl.record(False, 100)  # 300 steps: over the cap, checked after the episode
+    assert ctl.done and not ctl.solved and ctl.steps == 300
+    solved = TargetSizeController(C, story)
+    for ok in (1, 1, 0):  # solved after two episodes, then fine-tune past the cap
+        solved.next_size()
+        solved.record(bool(ok), 200)
+    assert solved.solved and not solved.done
+
+
+def test_reliability_is_the_fine_tune_success_rate():
+    _, ctl = run([1, 1, 1, 0, 1])  # solved after 2, then fine-tune: 1, 0, 1
+    assert ctl.done and ctl.reliability == pytest.approx(2 / 3)
+    _, unsolved = run([0] * 5)
+    assert unsolved.reliability != unsolved.reliability  # NaN: no fine-tune phase

@@ -15,7 +15,8 @@ def batch(rng, n=8, obs=7, act=2, lead=()):
                  rng.uniform(-1, 1, (*lead, n, act)).astype(np.float32),
                  rng.standard_normal((*lead, n)).astype(np.float32),
                  rng.standard_normal((*lead, n, obs)).astype(np.float32),
-                 (rng.random((*lead, n)) < 0.3).astype(np.float32))
+                 (rng.random((*lead, n)) < 0.3).astype(np.float32),
+                 rng.uniform(0, 0.2, (*lead, n)))
 
 
 def test_critic_target_hand_computed_terminal_vs_truncated():
@@ -69,7 +70,7 @@ def test_update_matches_an_autograd_reference():
     actor_t, critic_t = module(agent.actor_target, True), module(agent.critic_target, False)
     a_opt = torch.optim.Adam(actor.parameters(), lr=1e-4)
     c_opt = torch.optim.Adam(critic.parameters(), lr=2e-4)
-    s, a, r, s2, d = (torch.from_numpy(x) for x in b)
+    s, a, r, s2, d = (torch.from_numpy(x) for x in b[:5])
     with torch.no_grad():
         y = r + 0.99 * (1 - d) * critic_t(torch.cat([s2, actor_t(s2)], -1)).squeeze(-1)
     c_loss = ((critic(torch.cat([s, a], -1)).squeeze(-1) - y) ** 2).mean()

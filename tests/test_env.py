@@ -178,3 +178,15 @@ def test_a_target_covering_the_workspace_is_refused_not_looped_on():
     env.task.target_position, env.task.target_size = np.zeros(3), 0.5
     with pytest.raises(ValueError, match="whole workspace"):
         env.reset()
+
+
+def test_observe_size_appends_the_radius_over_the_reach():
+    from arm_reach.config import EnvConfig
+    env = arm_reach.make_env("arm_2dof", seed=3, config=EnvConfig(observe_size=True))
+    assert env.observation_spec()["observation"].shape == (8,)
+    env.task.target_position, env.task.target_size = np.array([0.0, 0.1, 0.0]), 0.04
+    obs = env.reset().observation["observation"]
+    assert obs[-1] == pytest.approx(0.04 / 0.2)
+    plain = arm_reach.make_env("arm_2dof", seed=3)
+    plain.task.target_position, plain.task.target_size = np.array([0.0, 0.1, 0.0]), 0.04
+    np.testing.assert_array_equal(plain.reset().observation["observation"], obs[:-1])

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from arm_reach.memory import ReplayMemory
+from arm_reach.memory import FIELDS, ReplayMemory
 
 
 def fill(mem, start, n):
@@ -38,7 +38,7 @@ def test_copy_at_story_start_and_independence():
     fill(main, 0, 8)  # wrapped
     local.copy_from(main)
     assert (local.pos, local.size) == (main.pos, main.size)
-    for f in ReplayMemory._FIELDS:
+    for f in FIELDS:
         np.testing.assert_array_equal(getattr(local, f), getattr(main, f))
     fill(local, 50, 1)
     assert 50.0 not in main.reward  # a copy, not a view
@@ -63,3 +63,33 @@ def test_state_round_trip():
         np.testing.assert_array_equal(a, b)
     with pytest.raises(ValueError, match="capacity"):
         ReplayMemory(7, 3, 2).load_state_dict(mem.state_dict())
+
+
+def test_relabel_recomputes_reward_and_terminal_for_the_current_size():
+    from arm_reach.memory import relabel
+    mem = ReplayMemory(10, 3, 2)
+    for d in (0.005, 0.02, 0.05):  # all stored as successes at a large (0.06 m) target
+        mem.add(np.zeros(3), np.zeros(2), 10.0, np.zeros(3), True, d)
+    b = relabel(mem.sample(50, np.random.default_rng(0)), 0.02, 10.0, 0.001)
+    np.testing.assert_array_equal(b.terminal, (b.distance <= 0.02).astype(np.float32))
+    np.testing.assert_array_equal(b.reward, np.where(b.distance <= 0.02, 10.0, -0.001)
+                                  .astype(np.float32))
+    assert set(b.distance.tolist()) == {0.005, 0.02, 0.05} and b.reward.dtype == np.float32
+    # one size per member, broadcast over a member-major batch
+    per_member = relabel(b._replace(distance=np.stack([b.distance] * 2)), np.array([[0.01], [0.1]]),
+                         10.0, 0.001)
+    assert per_member.terminal[0].sum() < per_member.terminal[1].sum() == 50
+
+
+def test_bank_rows_are_independent_memories():
+    from arm_reach.memory import MemoryBank
+    bank = MemoryBank(3, 4, 3, 2)
+    rows = np.array([0, 2])
+    bank.add(rows, np.ones((2, 3)), np.ones((2, 2)), [1.0, 2.0], np.ones((2, 3)), [0, 1],
+             [0.1, 0.2])
+    a, b, c = (bank.member(i) for i in range(3))
+    assert (len(a), len(b), len(c)) == (1, 0, 1) and c.reward[0] == 2.0 and c.terminal[0] == 1
+    b.add(np.zeros(3), np.zeros(2), 5.0, np.zeros(3), False)
+    assert bank.size.tolist() == [1, 1, 1] and bank.reward[1, 0] == 5.0
+    batch = bank.gather(np.zeros((3, 2), np.int64))
+    assert batch.obs.shape == (3, 2, 3) and batch.reward[:, 0].tolist() == [1.0, 5.0, 2.0]

@@ -32,15 +32,15 @@ def test_story_loop_phases_routing_and_fine_tune(monkeypatch):
     outcomes = iter([0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1])
     calls = []
 
-    def fake_episode(lr, size, to_main, trace=None):
-        calls.append((round(size, 9), to_main))
+    def fake_episode(lr, episode):
+        calls.append((round(episode.size, 9), episode.to_main))
         return bool(next(outcomes)), 5
         yield  # a generator, as the real one is  # noqa: B901
 
     monkeypatch.setattr(stories, "run_episode", fake_episode)
     rows = []
     result = stories.drive(stories.run_story(learner, 0, np.array([0.1, 0.0, 0.0]),
-                                             on_episode=rows.append), learner.agent.agent)
+                                             on_episode=rows.append), learner)
     s_min = cfg.curriculum.s_min
     assert [r["phase"] for r in rows[:2]] == ["init", "init"]
     assert all(size == s_min for size, _ in calls[:2])
@@ -54,14 +54,13 @@ def test_story_loop_phases_routing_and_fine_tune(monkeypatch):
 
 def test_story_ends_unsolved_after_max_episodes(monkeypatch):
     cfg = load_config("smoke", ["story.max_episodes=7"])
-    def never(lr, size, to_main, trace=None):
+    def never(lr, episode):
         return False, 3
         yield  # noqa: B901
 
     monkeypatch.setattr(stories, "run_episode", never)
     learner = build_learner(cfg)
-    result = stories.drive(stories.run_story(learner, 0, np.array([0.1, 0.0, 0.0])),
-                           learner.agent.agent)
+    result = stories.drive(stories.run_story(learner, 0, np.array([0.1, 0.0, 0.0])), learner)
     assert (result.episodes, result.solved) == (7, False)
 
 
@@ -69,11 +68,12 @@ def test_episode_memories_and_learning_steps():
     learner = build_learner(SMOKE)
     learner.env.task.target_position = np.array([0.5, 0.5, 0.0])  # unreachable: full episodes
     agent = learner.agent.agent
-    ok, n = stories.drive(stories.run_episode(learner, 0.04, to_main=False), agent)
+    ok, n = stories.drive_steps(stories.run_episode(learner, stories.Episode(0.04, False, 0.3)),
+                                agent)
     assert (ok, n) == (False, 100) and len(learner.local) == 100 and len(learner.main) == 0
-    ok, n = stories.drive(stories.run_episode(learner, 0.04, to_main=True), agent)
+    ok, n = stories.drive_steps(stories.run_episode(learner, stories.Episode(0.04, True, 0.3)),
+                                agent)
     assert len(learner.local) == 200 and len(learner.main) == 100
-    assert learner.cum_steps == 200 and learner.episodes_done == 2
     assert learner.main.terminal[:100].sum() == 0  # the time-limit end is not terminal
 
 
@@ -151,6 +151,9 @@ def test_resume_after_sigkill_gives_the_same_run(tmp_path):
     ("curriculum.s_max=0.001", "curriculum.s_max: must be >= curriculum.s_min"),
     ("story.max_episodes=0", "story.max_episodes: must be >= 1"),
     ("env.arm=no_such_arm", "unknown arm 'no_such_arm'"),
+    ("story.end_rule=streak", "story.end_rule: allowed are 'consecutive' | 'cumulative'"),
+    ("story.max_steps=0", "story.max_steps: must be >= 1"),
+    ("agent.compile=yes", "agent.compile: expected bool, got 'yes'"),
 ])
 def test_bad_config_is_refused_before_any_work(tmp_path, capsys, override, needle):
     out = tmp_path / "run"
@@ -176,11 +179,11 @@ def test_non_finite_loss_stops_and_keeps_the_last_checkpoint(tmp_path, monkeypat
     calls = {"n": 0}
     real = ddpg.DDPG.update
 
-    def flaky(self, batch):
+    def flaky(self, batch, mask=None):
         calls["n"] += 1
         if calls["n"] > 1500:  # well into the second story
             batch = batch._replace(reward=batch.reward * np.float32("nan"))
-        return real(self, batch)
+        return real(self, batch, mask)
 
     monkeypatch.setattr(ddpg.DDPG, "update", flaky)
     out = tmp_path / "run"
@@ -188,6 +191,16 @@ def test_non_finite_loss_stops_and_keeps_the_last_checkpoint(tmp_path, monkeypat
     assert "non-finite loss" in capsys.readouterr().err
     assert (out / "checkpoint.pt").is_file() and not (out / "agent.pt").exists()
     assert len(read_csv(out / "stories.csv")) == 1
+
+
+def test_numbers_and_booleans_as_people_write_them(tmp_path):
+    path = tmp_path / "c.yaml"
+    path.write_text("base: smoke\nagent:\n  critic_lr: 1e-3\n  compile: False\n"
+                    "memory:\n  capacity: 1e4\n")
+    config = load_config(path, ["agent.actor_lr=5e-4", "story.max_steps=2.5e5"])
+    assert (config.agent.critic_lr, config.agent.actor_lr) == (1e-3, 5e-4)
+    assert config.memory.capacity == 10000 and config.story.max_steps == 250000
+    assert config.agent.compile is False
 
 
 def test_packaged_configs_compose():
@@ -223,7 +236,7 @@ def test_each_story_starts_from_the_main_memory_and_learns_from_the_local(monkey
     monkeypatch.setattr(ReplayMemory, "copy_from", lambda self, other: (
         copies.append((self is learner.local, other is learner.main)), real_copy(self, other)))
     learner.env.task.target_position = np.array([0.5, 0.5, 0.0])
-    stories.drive(stories.run_story(learner, 0, np.array([0.5, 0.5, 0.0])), learner.agent.agent)
+    stories.drive(stories.run_story(learner, 0, np.array([0.5, 0.5, 0.0])), learner)
     assert copies == [(True, True)]  # R_L <- R_M, once, at the story start
     assert sampled_from == {"local"}
     # the stale local transitions are gone: local = main's one + this story's transitions

@@ -9,6 +9,12 @@ import numpy as np
 from dm_control import mujoco as dm_mujoco
 
 
+def distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Euclidean distance over the last axis; the one formula of the task and the batched path,
+    so that both decide a reach on the same bits."""
+    return np.sqrt(np.square(a - b).sum(-1))
+
+
 class ArmPhysics(dm_mujoco.Physics):
     """A `dm_control.mujoco.Physics` that knows the fingertip, the target and the servos."""
 
@@ -122,8 +128,8 @@ class ArmPhysics(dm_mujoco.Physics):
 
     def finger_to_target_distance(self) -> float:
         ids = self._ids
-        return float(np.linalg.norm(self.data.site_xpos[ids["fingertip"]]
-                                    - self.data.mocap_pos[ids["mocap"]]))
+        return float(distance(self.data.site_xpos[ids["fingertip"]],
+                              self.data.mocap_pos[ids["mocap"]]))
 
     def reached(self) -> bool:
         """Success: the fingertip lies within the target radius that the model holds."""

@@ -27,6 +27,12 @@ def target_features(offset: np.ndarray, reach: float, frame: str) -> np.ndarray:
     return np.stack([np.sin(az), np.cos(az), np.sin(el), np.cos(el), r / reach], axis=-1)
 
 
+def joint_features(q: np.ndarray) -> np.ndarray:
+    """[sin q0, cos q0, sin q1, cos q1, ...]; `q` may be (..., n)."""
+    f = np.stack([np.sin(q), np.cos(q)], axis=-1)
+    return f.reshape(*f.shape[:-2], -1)
+
+
 MAX_START_DRAWS = 1000  # start poses drawn before a too-large target is refused
 
 
@@ -75,9 +81,10 @@ class ReachTask(base.Task):
     def get_observation(self, physics: ArmPhysics) -> collections.OrderedDict:
         q = physics.joint_angles()
         offset = physics.target_position() - physics.base_position()
-        obs = np.concatenate([np.stack([np.sin(q), np.cos(q)], axis=-1).ravel(),
-                              target_features(offset, physics.reach, physics.target_frame)])
-        return collections.OrderedDict(observation=obs)
+        parts = [joint_features(q), target_features(offset, physics.reach, physics.target_frame)]
+        if self.config.observe_size:
+            parts.append([physics.target_size() / physics.reach])
+        return collections.OrderedDict(observation=np.concatenate(parts))
 
     def get_reward(self, physics: ArmPhysics) -> float:
         return self.config.success_reward if physics.reached() else -self.config.step_penalty

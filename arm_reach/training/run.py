@@ -22,17 +22,17 @@ from pathlib import Path
 
 import numpy as np
 import torch
-import yaml
 
 from arm_reach.agents import DDPG
 from arm_reach.agents.ddpg import MemberView, save_agent
-from arm_reach.config import Config, ConfigError, dump_config, from_dict
+from arm_reach.config import Config, ConfigError, dump_config, from_dict, read_yaml
 from arm_reach.env import make_env, target_layout
 from arm_reach.errors import RunExistsError
 from arm_reach.io import atomic_torch_save, atomic_write_text, read_csv, write_csv
-from arm_reach.memory import ReplayMemory
+from arm_reach.memory import MemoryBank, ReplayMemory
 from arm_reach.training.evaluation import Evaluator
 from arm_reach.training.recording import save_traces
+from arm_reach.training.batched import drive_batched
 from arm_reach.training.stories import Learner, Requests, drive, run_story
 
 log = logging.getLogger(__name__)
@@ -40,7 +40,7 @@ log = logging.getLogger(__name__)
 EPISODE_COLUMNS = ["story", "episode", "target_size", "success", "steps", "phase",
                    "cum_steps", "noise"]
 STORY_COLUMNS = ["story", "target_index", "target_x", "target_y", "target_z", "episodes",
-                 "steps", "cum_steps", "solved", "train_success", "test_success",
+                 "steps", "cum_steps", "solved", "reliability", "train_success", "test_success",
                  "train_steps", "test_steps", "main_memory", "local_memory", "wall_s"]
 
 
@@ -55,9 +55,11 @@ def torch_seed(config: Config) -> int:
     return _seeds(config.seed)["torch"]
 
 
-def build_learner(config: Config, agent: MemberView | None = None) -> Learner:
+def build_learner(config: Config, agent: MemberView | None = None,
+                  memories: tuple[ReplayMemory, ReplayMemory] | None = None) -> Learner:
     """Environment, memories and random streams of a run; `agent` is its member of a shared
-    multi-member agent (lockstep), or None for an agent of its own."""
+    multi-member agent (lockstep), or None for an agent of its own; `memories` its (main,
+    local) rows of a group's memory banks, or None for memories of its own."""
     if config.agent.device.startswith("cuda") and not torch.cuda.is_available():
         raise ConfigError(f"agent.device: {config.agent.device!r} but this torch has no CUDA "
                           "device; allowed here: 'cpu'")
@@ -65,14 +67,15 @@ def build_learner(config: Config, agent: MemberView | None = None) -> Learner:
     env = make_env(config.env.arm, seed=seeds["env"], config=config.env)
     obs_dim = env.observation_spec()["observation"].shape[0]
     n_act = env.action_spec().shape[0]
-    mem = config.memory.capacity
     if agent is None:
         agent = DDPG(obs_dim, n_act, config.agent, seed=seeds["torch"]).member(0)
     elif (agent.obs_dim, agent.action_dim) != (obs_dim, n_act):
         raise ValueError(f"agent of shape ({agent.obs_dim}, {agent.action_dim}) cannot drive "
                          f"arm {config.env.arm} ({obs_dim}, {n_act})")
-    return Learner(config=config, env=env, agent=agent,
-                   main=ReplayMemory(mem, obs_dim, n_act), local=ReplayMemory(mem, obs_dim, n_act),
+    if memories is None:
+        memories = tuple(MemoryBank(1, config.memory.capacity, obs_dim, n_act).member(0)
+                         for _ in range(2))
+    return Learner(config=config, env=env, agent=agent, main=memories[0], local=memories[1],
                    noise_rng=np.random.default_rng(seeds["noise"]),
                    sample_rng=np.random.default_rng(seeds["sample"]))
 
@@ -106,21 +109,30 @@ def load_run_config(run_dir: Path) -> Config:
     path = Path(run_dir) / "config.yaml"
     if not path.is_file():
         raise FileNotFoundError(f"{run_dir}: not a run directory (no config.yaml)")
-    return from_dict(yaml.safe_load(path.read_text()))
+    return from_dict(read_yaml(path.read_text()))
 
 
 def _json_safe(v):
     return None if isinstance(v, float) and not np.isfinite(v) else v
 
 
+ENGINES = ("batched", "reference")
+
+
 def train(config: Config, run_dir: Path, resume: bool = False,
           on_episode: Callable[[dict], None] | None = None,
-          on_story: Callable[[dict], None] | None = None) -> Path:
-    """Run (or, with `resume`, continue) the stories of `config` into `run_dir`."""
+          on_story: Callable[[dict], None] | None = None, engine: str = "batched") -> Path:
+    """Run (or, with `resume`, continue) the stories of `config` into `run_dir`. `engine`
+    runs the steps: `batched` (fast, `training.batched`) or `reference` (dm_control's
+    `Environment.step`, `training.stories.run_episode`); both compute the same run."""
+    if engine not in ENGINES:
+        raise ValueError(f"engine: allowed are {list(ENGINES)}, got {engine!r}")
     torch.set_num_threads(config.torch_threads)
     learner = build_learner(config)
-    return drive(run_member(learner, run_dir, resume, on_episode, on_story),
-                 learner.agent.agent)
+    run = run_member(learner, run_dir, resume, on_episode, on_story)
+    if engine == "reference":
+        return drive(run, learner)
+    return drive_batched([run], [learner], learner.agent.agent)[0]
 
 
 def run_member(learner: Learner, run_dir: Path, resume: bool = False,
@@ -176,6 +188,7 @@ def run_member(learner: Learner, run_dir: Path, resume: bool = False,
                **{f"target_{k}": round(float(v), 6) for k, v in zip("xyz", target)},
                "episodes": result.episodes, "steps": result.steps,
                "cum_steps": learner.cum_steps, "solved": int(result.solved),
+               "reliability": "" if np.isnan(result.reliability) else round(result.reliability, 4),
                **{k: ev.get(k, "") for k in ("train_success", "test_success", "train_steps",
                                               "test_steps")},
                "main_memory": len(learner.main), "local_memory": len(learner.local),

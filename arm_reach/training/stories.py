@@ -2,10 +2,12 @@
 and the main / local memories. One code path for both conditions: the baseline is the
 controller with S_max = S_min, so all its episodes run at S_min and reach both memories.
 
-The loop is a generator: at its two agent calls it yields a request, `Act(obs)` (answered with
-the actor's noise-free action) and `Learn(batch)` (answered once the update is done), so that
-one driver can run one member (`train`) or many in lockstep with one batched agent
-(`training.lockstep`). `drive` runs a single member.
+A run is a generator: each story asks for its episodes one at a time, by yielding an
+`Episode` request (answered with `(success, steps)`), so that the steps of an episode can be
+run by the reference loop here (`run_episode`, one member on its dm_control environment,
+driven by `drive`) or by the batched engine of `training.lockstep` (all members of a group
+stepped together). `run_episode` is itself a generator of the two agent calls of a step,
+`Act(obs)` (answered with the actor's noise-free action) and `Learn(batch)`.
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ from arm_reach.agents.ddpg import MemberView
 from arm_reach.config import Config
 from arm_reach.curriculum import TargetSizeController
 from arm_reach.env import ReachEnvironment
-from arm_reach.memory import Batch, ReplayMemory
+from arm_reach.memory import Batch, ReplayMemory, relabel
 from arm_reach.training.recording import EpisodeTrace
 
 
@@ -34,7 +36,18 @@ class Learn(NamedTuple):
     batch: Batch
 
 
-Requests = Generator["Act | Learn", "np.ndarray | None", object]
+class Episode(NamedTuple):
+    """The member runs one episode at target radius `size`, with exploration half-width
+    `sigma`; its transitions go to R_L, and to R_M too when `to_main`. With `trace`, the joint
+    angles after every step are recorded into it."""
+    size: float
+    to_main: bool
+    sigma: float
+    trace: EpisodeTrace | None = None
+
+
+Steps = Generator["Act | Learn", "np.ndarray | None", tuple[bool, int]]
+Requests = Generator[Episode, "tuple[bool, int] | None", object]
 
 
 @dataclass
@@ -57,16 +70,15 @@ class Learner:
         return a.sigma_start + frac * (a.sigma_end - a.sigma_start)
 
 
-def run_episode(learner: Learner, size: float, to_main: bool,
-                trace: EpisodeTrace | None = None) -> Requests:
-    """One episode at target size `size`, learning after every step. Returns (success, steps).
-    With `trace`, the joint angles after every step are recorded into it."""
-    env, cfg = learner.env, learner.config.agent
+def run_episode(learner: Learner, episode: Episode) -> Steps:
+    """The reference step loop of one episode, learning after every step. Returns
+    (success, steps)."""
+    env, cfg, mem = learner.env, learner.config.agent, learner.config.memory
+    size, sigma, trace = episode.size, episode.sigma, episode.trace
     env.task.target_size = size
     obs = env.reset().observation["observation"]
     if trace is not None:
         trace.qpos.append(env.physics.data.qpos.copy())
-    sigma = learner.sigma()
     n_act = learner.agent.action_dim
     steps, success = 0, False
     while True:
@@ -75,11 +87,16 @@ def run_episode(learner: Learner, size: float, to_main: bool,
         ts = env.step(action)
         next_obs = ts.observation["observation"]
         terminal = ts.discount == 0.0  # a reach; a time-limit end keeps discount 1
-        learner.local.add(obs, action, ts.reward, next_obs, terminal)
-        if to_main:
-            learner.main.add(obs, action, ts.reward, next_obs, terminal)
+        dist = env.physics.finger_to_target_distance()
+        learner.local.add(obs, action, ts.reward, next_obs, terminal, dist)
+        if episode.to_main:
+            learner.main.add(obs, action, ts.reward, next_obs, terminal, dist)
         if len(learner.local) >= cfg.batch_size:
-            yield Learn(learner.local.sample(cfg.batch_size, learner.sample_rng))
+            batch = learner.local.sample(cfg.batch_size, learner.sample_rng)
+            if mem.relabel_size:
+                env_cfg = learner.config.env
+                batch = relabel(batch, size, env_cfg.success_reward, env_cfg.step_penalty)
+            yield Learn(batch)
         steps += 1
         obs = next_obs
         if trace is not None:
@@ -87,8 +104,6 @@ def run_episode(learner: Learner, size: float, to_main: bool,
         if ts.last():
             success = terminal
             break
-    learner.episodes_done += 1
-    learner.cum_steps += steps
     return success, steps
 
 
@@ -97,6 +112,7 @@ class StoryResult:
     episodes: int
     steps: int
     solved: bool
+    reliability: float  # success rate of the fine-tune episodes (NaN when unsolved)
     traces: list[EpisodeTrace] = field(default_factory=list)
 
 
@@ -109,7 +125,6 @@ def run_story(learner: Learner, story: int, target: np.ndarray,
     learner.env.task.target_position = target  # assign a new position to the target
     learner.local.copy_from(learner.main)  # replace the local memory by the main memory
     controller = TargetSizeController(learner.config.curriculum, learner.config.story)
-    steps = 0
     while not controller.done:
         phase = controller.phase
         size = controller.next_size()  # eq. 2: init / grow / shrink / fine-tune
@@ -117,10 +132,10 @@ def run_story(learner: Learner, story: int, target: np.ndarray,
         trace = None
         if recording and controller.episode % rec.every == 0:
             trace = EpisodeTrace(target_position=np.array(target, float), target_size=size)
-        success, n = yield from run_episode(learner, size, to_main=controller.at_min(),
-                                            trace=trace)
-        controller.record(success)
-        steps += n
+        success, n = yield Episode(size, controller.at_min(), noise, trace)
+        learner.episodes_done += 1
+        learner.cum_steps += n
+        controller.record(success, n)
         if trace is not None:
             trace.success = success
             trace.caption = (f"story {story + 1}, episode {controller.episode}: {phase}, "
@@ -131,19 +146,31 @@ def run_story(learner: Learner, story: int, target: np.ndarray,
                         "target_size": round(size, 9), "success": int(success), "steps": n,
                         "phase": phase, "cum_steps": learner.cum_steps,
                         "noise": round(noise, 9)})
-    return StoryResult(controller.episode, steps, controller.solved, traces)
+    return StoryResult(controller.episode, controller.steps, controller.solved, controller.reliability,
+                       traces)
 
 
-def drive(requests: Requests, agent) -> object:
-    """Run one member's generator to its end against `agent` (a one-member DDPG)."""
+def _run(gen: Generator, answer: Callable) -> object:
+    """Run a generator to its end, answering each request with `answer(request)`."""
     reply = None
     try:
         while True:
-            req = requests.send(reply)
-            if isinstance(req, Act):
-                reply = agent.act(req.obs)
-            else:
-                agent.update(req.batch)
-                reply = None
+            reply = answer(gen.send(reply))
     except StopIteration as stop:
         return stop.value
+
+
+def drive_steps(steps: Steps, agent) -> tuple[bool, int]:
+    """Run one episode's step loop against `agent` (a one-member DDPG)."""
+    def answer(req: Act | Learn) -> np.ndarray | None:
+        if isinstance(req, Act):
+            return agent.act(req.obs)
+        agent.update(req.batch)
+        return None
+    return _run(steps, answer)
+
+
+def drive(requests: Requests, learner: Learner) -> object:
+    """Run one member's run (or story) to its end on the reference step loop."""
+    agent = learner.agent.agent
+    return _run(requests, lambda ep: drive_steps(run_episode(learner, ep), agent))

@@ -1,0 +1,168 @@
+"""The batched step engine: the `Episode` requests of M members (one lockstep group, or one
+ordinary run) run together, one environment step of every member per tick.
+
+Per tick: one batched actor call, the members' noise (each from its own stream), their
+physics on raw MuJoCo (the dm_control model and data of each member's environment, the same
+calls `dm_control.mujoco.Physics.step` makes), reward, termination and observation for all
+members at once in numpy, one indexed write per memory bank, one gather of every member's
+mini-batch, and one masked update. Episode starts go through the dm_control environment
+(`reset()`), so start poses are the reference's.
+
+It computes what `stories.run_episode` (the reference, on dm_control's `Environment.step`)
+computes, transition for transition: `tests/test_batched.py` checks the two for equality.
+What it leaves out of the reference: dm_control's check for MuJoCo warnings after each step.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import mujoco
+import numpy as np
+
+from arm_reach.agents import DDPG
+from arm_reach.config import Config, ConfigError
+from arm_reach.env.physics import distance
+from arm_reach.env.task import joint_features
+from arm_reach.memory import relabel
+from arm_reach.training.stories import Episode, Learner, Requests
+
+
+class _Arm:
+    """Raw MuJoCo handles of one member's physics (views stay valid: MjData is reused)."""
+
+    def __init__(self, learner: Learner):
+        physics = learner.env.physics
+        ids = physics._ids
+        self.physics = physics
+        self.model, self.data = physics.model.ptr, physics.data.ptr
+        self.qpos = self.data.qpos
+        self.ctrl = self.data.ctrl
+        self.tip = self.data.site_xpos[ids["fingertip"]]
+        self.qidx = ids["qpos"]
+        self.n_sub = learner.env._n_sub_steps
+        self.euler = self.model.opt.integrator != int(mujoco.mjtIntegrator.mjINT_RK4)
+
+    def step(self) -> None:
+        """`Physics.step(n_sub)` as dm_control's legacy step makes it."""
+        m, d = self.model, self.data
+        if self.euler:
+            mujoco.mj_step2(m, d)
+            if self.n_sub > 1:
+                mujoco.mj_step(m, d, self.n_sub - 1)
+        else:
+            mujoco.mj_step(m, d, self.n_sub)
+        mujoco.mj_step1(m, d)
+
+
+def check_group(configs: list[Config]) -> None:
+    """Members of one batched group share the agent, the arm and task, and the memory
+    settings (they share one network and one memory bank)."""
+    for c in configs[1:]:
+        for key in ("agent", "env", "memory"):
+            if getattr(c, key) != getattr(configs[0], key):
+                raise ConfigError(f"{key}: lockstep members must share {key}.* (they share one "
+                                  "batched network and memory bank); differing members can run "
+                                  "with --workers")
+
+
+def drive_batched(runs: list[Requests], learners: list[Learner], agent: DDPG,
+                  on_finish: Callable[[int], None] | None = None) -> list:
+    """Run every member's run to its end, all members' steps together; returns their results."""
+    check_group([lr.config for lr in learners])
+    m = len(runs)
+    cfg = learners[0].config
+    env_cfg, batch_size = cfg.env, cfg.agent.batch_size
+    local, main = learners[0].local.bank, learners[0].main.bank
+    if any((lr.local.bank, lr.local.row, lr.main.bank, lr.main.row) != (local, i, main, i)
+           for i, lr in enumerate(learners)) or local.members != m:
+        raise ValueError("member i of a batched group must hold row i of its memory banks")
+    arms = [_Arm(lr) for lr in learners]
+    n_act, obs_dim = agent.action_dim, agent.obs_dim
+    lo, hi = arms[0].physics.servo_bounds
+    scale = learners[0].env.task._scale
+    n_joint_feat = 2 * arms[0].physics.n_joints
+
+    obs = np.zeros((m, obs_dim))
+    feat = np.zeros((m, obs_dim - n_joint_feat))  # target features: fixed within an episode
+    ctrl = np.zeros((m, n_act))
+    target = np.zeros((m, 3))
+    size, sigma = np.zeros(m), np.zeros(m)
+    to_main = np.zeros(m, bool)
+    steps = np.zeros(m, np.int64)
+    running = np.zeros(m, bool)
+    traces: list = [None] * m
+    results: list = [None] * m
+    noise = np.zeros((m, n_act))
+    idx = np.zeros((m, batch_size), np.int64)
+
+    def start(i: int, ep: Episode) -> None:
+        env = learners[i].env
+        env.task.target_size = ep.size
+        obs[i] = env.reset().observation["observation"]
+        feat[i] = obs[i, n_joint_feat:]
+        ctrl[i] = arms[i].ctrl
+        target[i] = env.physics.target_position()
+        size[i], sigma[i], to_main[i], traces[i] = ep.size, ep.sigma, ep.to_main, ep.trace
+        steps[i] = 0
+        running[i] = True
+        if ep.trace is not None:
+            ep.trace.qpos.append(arms[i].qpos.copy())
+
+    def send(i: int, reply) -> None:
+        try:
+            start(i, runs[i].send(reply))
+        except StopIteration as stop:
+            results[i], running[i] = stop.value, False
+            if on_finish is not None:
+                on_finish(i)
+
+    for i in range(m):
+        send(i, None)
+    while running.any():
+        rows = np.flatnonzero(running)
+        actions = agent.act(obs[:, None, :])[:, 0]
+        for i in rows:
+            noise[i] = learners[i].noise_rng.uniform(-sigma[i], sigma[i], n_act)
+        a = np.clip(actions[rows] + noise[rows], -1, 1)
+        ctrl[rows] = np.clip(ctrl[rows] + a * scale, lo, hi)  # the task's before_step
+        q = np.empty((len(rows), len(arms[0].qidx)))
+        tip = np.empty((len(rows), 3))
+        for j, i in enumerate(rows):
+            arm = arms[i]
+            arm.ctrl[:] = ctrl[i]
+            arm.step()
+            q[j] = arm.qpos[arm.qidx]
+            tip[j] = arm.tip
+        dist = distance(tip, target[rows])
+        reached = dist <= size[rows]
+        reward = np.where(reached, env_cfg.success_reward, -env_cfg.step_penalty)
+        next_obs = np.concatenate([joint_features(q), feat[rows]], axis=1)
+        local.add(rows, obs[rows], a, reward, next_obs, reached, dist)
+        main_rows = to_main[rows]
+        if main_rows.any():
+            main.add(rows[main_rows], obs[rows][main_rows], a[main_rows], reward[main_rows],
+                     next_obs[main_rows], reached[main_rows], dist[main_rows])
+        obs[rows] = next_obs
+        steps[rows] += 1
+        for j, i in enumerate(rows):
+            if traces[i] is not None:
+                traces[i].qpos.append(arms[i].qpos.copy())
+
+        learning = np.zeros(m, bool)
+        learning[rows] = local.size[rows] >= batch_size
+        if learning.any():
+            for i in np.flatnonzero(learning):
+                idx[i] = learners[i].local.sample_indices(batch_size, learners[i].sample_rng)
+            batch = local.gather(idx)
+            if cfg.memory.relabel_size:
+                batch = relabel(batch, size[:, None], env_cfg.success_reward,
+                                env_cfg.step_penalty)
+            agent.update(batch, mask=None if learning.all() else learning)
+
+        ended = reached | (steps[rows] >= env_cfg.max_steps)
+        for j in np.flatnonzero(ended):
+            i = rows[j]
+            running[i] = False
+            send(i, (bool(reached[j]), int(steps[i])))
+    return results

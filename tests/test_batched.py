@@ -1,0 +1,60 @@
+"""The batched engine computes what the reference step loop (dm_control's Environment.step)
+computes: the same transitions, the same logs, the same weights."""
+
+import numpy as np
+import pytest
+import torch
+
+from arm_reach.config import ConfigError, load_config
+from arm_reach.io import read_csv
+from arm_reach.training import stories
+from arm_reach.training.batched import drive_batched
+from arm_reach.training.lockstep import build_lockstep
+from arm_reach.training.run import build_learner, train
+
+
+def without_wall(rows):
+    return [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]
+
+
+@pytest.mark.parametrize("overrides", [
+    [],
+    ["memory.relabel_size=true", "env.observe_size=true", "recording.stories=[1]",
+     "recording.every=2"],
+    ["env.arm=arm_6dof", "story.count=1", "story.max_episodes=4"],
+])
+def test_batched_and_reference_runs_are_identical(tmp_path, overrides):
+    config = load_config("smoke", overrides)
+    ref = train(config, tmp_path / "ref", engine="reference")
+    fast = train(config, tmp_path / "fast")
+    assert (fast / "episodes.csv").read_text() == (ref / "episodes.csv").read_text()
+    assert without_wall(read_csv(fast / "stories.csv")) == without_wall(
+        read_csv(ref / "stories.csv"))
+    a = torch.load(ref / "agent.pt", weights_only=False)["agent"]
+    b = torch.load(fast / "agent.pt", weights_only=False)["agent"]
+    assert all(torch.equal(x, y) for name in ("actor", "critic") for x, y in zip(a[name], b[name]))
+    if config.recording.stories:
+        assert (fast / "recordings" / "story_0001.npz").read_bytes() == (
+            ref / "recordings" / "story_0001.npz").read_bytes()
+
+
+def test_batched_transitions_equal_the_reference_ones():
+    """Every stored transition, field by field, for one story of two members in a group."""
+    configs = [load_config("smoke", ["story.count=1", f"seed={s}"]) for s in (0, 1)]
+    agent, learners = build_lockstep(configs)
+    target = np.array([0.1, 0.05, 0.0])
+    drive_batched([stories.run_story(lr, 0, target) for lr in learners], learners, agent)
+    for i, config in enumerate(configs):
+        ref = build_learner(config)
+        stories.drive(stories.run_story(ref, 0, target), ref)
+        got = learners[i].local
+        assert len(got) == len(ref.local) > 0
+        for f in ("obs", "action", "reward", "next_obs", "terminal", "distance"):
+            np.testing.assert_array_equal(getattr(got, f)[:len(got)],
+                                          getattr(ref.local, f)[:len(got)], err_msg=f)
+        assert len(learners[i].main) == len(ref.main)
+
+
+def test_a_group_must_share_agent_env_and_memory_settings():
+    with pytest.raises(ConfigError, match="memory: lockstep members must share"):
+        build_lockstep([load_config("smoke"), load_config("smoke", ["memory.relabel_size=true"])])
