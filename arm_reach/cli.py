@@ -38,26 +38,46 @@ def cmd_train(args: argparse.Namespace) -> int:
         config = load_config(args.config or "paper", overrides)
         run_dir = Path(args.out) if args.out else _default_out(config)
     n_stories = len(story_order(config, set_size(config.layout.train)))
-    bar = tqdm(total=n_stories, unit="story", dynamic_ncols=True, disable=args.quiet)
+    done = 0
+    if args.resume and (run_dir / "stories.csv").is_file():
+        from arm_reach.io import read_csv
+        done = min(len(read_csv(run_dir / "stories.csv")), n_stories)
+    bars: list = []  # drawn at the first episode, so that an error before it stands alone
+
+    def bar():
+        if not bars:
+            bars.append(tqdm(total=n_stories, initial=done, unit="story", dynamic_ncols=True,
+                             disable=args.quiet))
+        return bars[0]
 
     def on_episode(r: dict) -> None:
-        bar.set_postfix_str(f"ep {r['episode']} size {r['target_size']:.3f} "
-                            f"{r['phase']} steps {r['cum_steps']}", refresh=False)
+        bar().set_postfix_str(f"ep {r['episode']} size {r['target_size']:.3f} "
+                              f"{r['phase']} steps {r['cum_steps']}", refresh=False)
         if r["episode"] % 10 == 0:
-            bar.refresh()
+            bar().refresh()
 
     def on_story(r: dict) -> None:
-        bar.update(1)
-        bar.write(f"story {r['story']}: {r['episodes']} episodes, {r['steps']} steps, "
-                  f"solved {bool(r['solved'])}, train {_fmt(r['train_success'])}, "
-                  f"test {_fmt(r['test_success'])}")
+        bar().update(1)
+        bar().write(f"story {r['story']}: {r['episodes']} episodes, {r['steps']} steps, "
+                    f"solved {bool(r['solved'])}, reliability {_fmt(r['reliability'])}, "
+                    f"train {_fmt(r['train_success'])}, test {_fmt(r['test_success'])}")
 
-    if args.resume:
-        from arm_reach.io import read_csv
-        done = len(read_csv(run_dir / "stories.csv")) if (run_dir / "stories.csv").is_file() else 0
-        bar.update(min(done, n_stories))
-    train(config, run_dir, resume=bool(args.resume), on_episode=on_episode, on_story=on_story)
-    bar.close()
+    try:
+        train(config, run_dir, resume=bool(args.resume), on_episode=on_episode,
+              on_story=on_story)
+    except KeyboardInterrupt:
+        for b in bars:
+            b.close()
+        if (run_dir / "config.yaml").is_file():
+            print(f"interrupted; resume with: arm-reach train --resume {run_dir} (the story "
+                  "in progress starts again)", file=sys.stderr)
+        else:
+            print("interrupted before the run directory was made; nothing to resume",
+                  file=sys.stderr)
+        return 130
+    finally:
+        for b in bars:
+            b.close()
     print(f"run written to {run_dir}")
     print(json.dumps(json.loads((run_dir / "metrics.json").read_text()), indent=2))
     return 0
@@ -69,6 +89,8 @@ def _default_out(config) -> Path:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
+    if args.out and Path(args.out).is_dir():
+        raise ValueError(f"--out: {args.out} is a directory; give the path of a JSON file")
     from arm_reach.training.evaluate import evaluate_agent
     result = evaluate_agent(args.agent, out=args.out)
     print(result["table"])
@@ -81,6 +103,8 @@ def cmd_video(args: argparse.Namespace) -> int:
     for name in ("episodes", "frame_skip"):
         if getattr(args, name) is not None and getattr(args, name) < 1:
             raise ValueError(f"--{name.replace('_', '-')}: must be >= 1, got {getattr(args, name)}")
+    if args.story is not None and not args.curriculum:
+        raise ValueError("--story: only with --curriculum (it picks the recorded story)")
     probe_gl()  # before MuJoCo loads: a broken OpenGL gives one clear message
     from arm_reach.video import curriculum_video, rollout_video
     if args.curriculum:
@@ -120,6 +144,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from arm_reach.compare import compare, members
     from arm_reach.report import report
 
+    if args.workers < 1:
+        raise ValueError(f"--workers: must be >= 1, got {args.workers}")
     todo = members(args.config, args.seeds, [c.strip() for c in args.conditions.split(",")],
                    args.set or [])
     out = Path(args.out)
@@ -228,8 +254,20 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+# the values `import mujoco` accepts for MUJOCO_GL on Linux (mujoco/__init__.py); another value
+# makes the import raise, after GLFW has printed warnings of its own
+_MUJOCO_GL = ("", "1", "disable", "disabled", "egl", "enable", "enabled", "false", "glfw", "off",
+              "on", "osmesa", "true")
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    gl = os.environ.get("MUJOCO_GL")
+    if gl is not None and gl.lower().strip() not in _MUJOCO_GL:
+        print(f"arm-reach {args.command}: error: MUJOCO_GL={gl!r}: allowed are "
+              f"{[v for v in _MUJOCO_GL if v]} (egl renders headless; disable for no "
+              "rendering)", file=sys.stderr)
+        return 4
     # set before MuJoCo loads: only rendering needs OpenGL; a user's own MUJOCO_GL is kept
     os.environ.setdefault("MUJOCO_GL", "egl" if args.command == "video" else "disable")
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
@@ -248,8 +286,14 @@ def main(argv: list[str] | None = None) -> int:
         print(f"arm-reach {args.command}: training stopped: {e}; the last good checkpoint "
               "is kept", file=sys.stderr)
         return 3
+    except RuntimeError as e:
+        if "MUJOCO_GL" not in str(e):
+            raise
+        print(f"arm-reach {args.command}: error: {e}", file=sys.stderr)  # mujoco's own check
+        return 4
     except KeyboardInterrupt:
-        print("interrupted; resume with --resume RUN_DIR", file=sys.stderr)
+        print("interrupted; a run is resumed with `arm-reach train --resume RUN_DIR`, a "
+              "comparison by running the same compare command again", file=sys.stderr)
         return 130
 
 

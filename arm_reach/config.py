@@ -63,6 +63,10 @@ class EnvConfig:
     step_penalty: float = _f(0.001, "cost of every other step (reward -step_penalty)", lo=0)
     action_deg: float = _f(1.0, "servo set-point change per step at |action| = 1, degrees",
                            lo=0, lo_open=True)
+    joints: Literal["servo", "kinematic"] = _f(
+        "servo", "servo: position servos move the joints through the physics (SPEC section 2); "
+        "kinematic, a variant: each action sets the joint angles directly, with no dynamics "
+        "(the paper's simulator), on the same model")
     observe_size: bool = _f(False, "a variant: append the target radius over the reach to the "
                             "observation (the paper's eq. 3 has no size)")
 

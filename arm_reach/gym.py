@@ -20,11 +20,19 @@ from arm_reach.env import make_env, target_layout
 
 
 class ArmReachEnv(gymnasium.Env):
+    """`render_mode="rgb_array"` needs OpenGL (MUJOCO_GL=egl); with rendering disabled the
+    environment offers no render mode, so that Gymnasium's checker does not ask for one."""
     metadata = {"render_modes": ["rgb_array"], "render_fps": 100}
 
     def __init__(self, arm: str = "arm_2dof", target: Any = None, targets: str = "train",
                  target_size: float | None = None, config: str | None = None,
                  max_steps: int | None = None, render_mode: str | None = None):
+        from arm_reach.render import _disabled, _gl_backend
+        if _disabled(_gl_backend()):
+            self.metadata = {**self.metadata, "render_modes": []}
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode: allowed here are {self.metadata['render_modes']} "
+                             f"(MUJOCO_GL={_gl_backend()}), got {render_mode!r}")
         cfg = load_config(config) if config else load_config({"env": {"arm": arm}})
         arm = cfg.env.arm
         env_cfg = cfg.env if max_steps is None else EnvConfig(
@@ -41,9 +49,10 @@ class ArmReachEnv(gymnasium.Env):
         self._size = cfg.curriculum.s_min if target_size is None else float(target_size)
         n_obs = self._env.observation_spec()["observation"].shape[0]
         n_act = self._env.action_spec().shape[0]
-        # sines and cosines lie in [-1, 1]; the last feature, distance / reach, in [0, inf)
+        # sines and cosines lie in [-1, 1]; distance / reach (and size / reach) in [0, inf)
         low, high = -np.ones(n_obs, np.float32), np.ones(n_obs, np.float32)
-        low[-1], high[-1] = 0.0, np.inf
+        tail = 2 if env_cfg.observe_size else 1
+        low[-tail:], high[-tail:] = 0.0, np.inf
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, (n_act,), np.float32)
         self.render_mode = render_mode

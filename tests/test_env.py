@@ -190,3 +190,22 @@ def test_observe_size_appends_the_radius_over_the_reach():
     plain = arm_reach.make_env("arm_2dof", seed=3)
     plain.task.target_position, plain.task.target_size = np.array([0.0, 0.1, 0.0]), 0.04
     np.testing.assert_array_equal(plain.reset().observation["observation"], obs[:-1])
+
+
+def test_kinematic_joints_follow_the_action_exactly_and_have_no_dynamics():
+    from arm_reach.config import EnvConfig
+    env = arm_reach.make_env("arm_2dof", seed=1, config=EnvConfig(joints="kinematic"))
+    env.task.target_position = FAR
+    env.reset()
+    q0 = env.physics.joint_angles()
+    t0 = env.physics.time()
+    for k in range(1, 11):
+        env.step(np.array([1.0, -0.5]))
+        np.testing.assert_allclose(env.physics.joint_angles(),
+                                   q0 + np.deg2rad([1.0, -0.5]) * k, atol=1e-12)
+    assert env.physics.time() == t0 and np.all(env.physics.data.qvel == 0)
+    tip = env.physics.fingertip_position()  # the kinematics are up to date after a step
+    q = env.physics.joint_angles()
+    np.testing.assert_allclose(tip[:2], [0.1 * np.cos(q[0]) + 0.1 * np.cos(q[0] + q[1]),
+                                         0.1 * np.sin(q[0]) + 0.1 * np.sin(q[0] + q[1])],
+                               atol=1e-9)

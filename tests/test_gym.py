@@ -10,7 +10,7 @@ import arm_reach.gym  # noqa: F401  (registers ArmReach-v0)
 def test_passes_gymnasium_env_checker(kwargs):
     from gymnasium.utils.env_checker import check_env
     env = gym.make("ArmReach-v0", **kwargs)
-    check_env(env.unwrapped, skip_render_check=True)
+    check_env(env.unwrapped)  # as users call it: no skip flags, rendering disabled
     if "config" in kwargs:  # the config's arm, its layout and its sizes
         assert env.action_space.shape == (6,) and env.observation_space.shape == (17,)
 

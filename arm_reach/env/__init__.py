@@ -37,6 +37,7 @@ def make_env(arm: str | Path = "arm_2dof", seed: int | None = 0,
     then `reset()`. The episode is truncated after `config.max_steps` steps (discount 1)."""
     config = config or EnvConfig(arm=str(arm))
     physics = load_physics(arm)
+    physics.kinematic = config.joints == "kinematic"
     n_sub = round(CONTROL_TIMESTEP / physics.timestep())
     if n_sub < 1 or abs(n_sub * physics.timestep() - CONTROL_TIMESTEP) > 1e-9:
         raise ValueError(f"{arm}: <option timestep> {physics.timestep()} must divide the control "

@@ -15,8 +15,26 @@ def distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.sqrt(np.square(a - b).sum(-1))
 
 
+def kinematic_step(model: mujoco.MjModel, data: mujoco.MjData, qpos: np.ndarray,
+                   dofs: np.ndarray) -> None:
+    """The `env.joints: kinematic` step: the joints are where their set-points say, at rest,
+    and only the kinematics are computed (no dynamics, no time)."""
+    data.qpos[qpos] = data.ctrl
+    data.qvel[dofs] = 0.0
+    mujoco.mj_forward(model, data)
+
+
 class ArmPhysics(dm_mujoco.Physics):
-    """A `dm_control.mujoco.Physics` that knows the fingertip, the target and the servos."""
+    """A `dm_control.mujoco.Physics` that knows the fingertip, the target and the servos.
+    With `kinematic` set, a step moves the joints straight to their set-points."""
+
+    kinematic = False
+
+    def step(self, nstep: int = 1) -> None:
+        if not self.kinematic:
+            return super().step(nstep)
+        with self.check_invalid_state():
+            kinematic_step(self.model.ptr, self.data.ptr, self._ids["qpos"], self._ids["dofs"])
 
     @functools.cached_property
     def _ids(self) -> dict:

@@ -22,7 +22,7 @@ import numpy as np
 
 from arm_reach.agents import DDPG
 from arm_reach.config import Config, ConfigError
-from arm_reach.env.physics import distance
+from arm_reach.env.physics import distance, kinematic_step
 from arm_reach.env.task import joint_features
 from arm_reach.memory import relabel
 from arm_reach.training.stories import Episode, Learner, Requests
@@ -39,14 +39,17 @@ class _Arm:
         self.qpos = self.data.qpos
         self.ctrl = self.data.ctrl
         self.tip = self.data.site_xpos[ids["fingertip"]]
-        self.qidx = ids["qpos"]
+        self.qidx, self.dofs = ids["qpos"], ids["dofs"]
+        self.kinematic = physics.kinematic
         self.n_sub = learner.env._n_sub_steps
         self.euler = self.model.opt.integrator != int(mujoco.mjtIntegrator.mjINT_RK4)
 
     def step(self) -> None:
-        """`Physics.step(n_sub)` as dm_control's legacy step makes it."""
+        """`ArmPhysics.step(n_sub)`: dm_control's legacy step, or the kinematic one."""
         m, d = self.model, self.data
-        if self.euler:
+        if self.kinematic:
+            kinematic_step(m, d, self.qidx, self.dofs)
+        elif self.euler:
             mujoco.mj_step2(m, d)
             if self.n_sub > 1:
                 mujoco.mj_step(m, d, self.n_sub - 1)

@@ -51,10 +51,13 @@ def evaluate_agent(source: str | Path, out: str | Path | None = None) -> dict:
     agent, config = load_agent(path)
     train, test = target_layout(load_physics(config.env.arm), config.layout)
     result = Evaluator(config, {"train": train, "test": test}).run(agent)
-    if out is None:  # beside the agent, unless it lies inside the installed package
+    if out is None:  # beside the agent, unless it is a shipped one: then the current folder
         name = f"{path.stem}_evaluation.json"
-        package = Path(__file__).resolve().parents[1]
-        out = Path(name) if package in path.resolve().parents else path.with_name(name)
+        try:
+            shipped = data_dir("agents").resolve() == path.resolve().parent
+        except FileNotFoundError:
+            shipped = False
+        out = Path(name) if shipped else path.with_name(name)
     out = Path(out)
     clean = {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in result.items()}
     atomic_write_text(out, json.dumps({"agent": str(path), **clean}, indent=2) + "\n")

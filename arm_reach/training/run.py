@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+import yaml
 
 from arm_reach.agents import DDPG
 from arm_reach.agents.ddpg import MemberView, save_agent
@@ -109,7 +110,14 @@ def load_run_config(run_dir: Path) -> Config:
     path = Path(run_dir) / "config.yaml"
     if not path.is_file():
         raise FileNotFoundError(f"{run_dir}: not a run directory (no config.yaml)")
-    return from_dict(read_yaml(path.read_text()))
+    try:
+        data = read_yaml(path.read_text())
+    except yaml.YAMLError as e:
+        raise ConfigError(f"{path}: not valid YAML ({e.__class__.__name__}); the run's config "
+                          "is damaged") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: the top level must be a mapping; the run's config is damaged")
+    return from_dict(data)
 
 
 def _json_safe(v):
@@ -168,6 +176,9 @@ def run_member(learner: Learner, run_dir: Path, resume: bool = False,
             stories = keep(read_csv(run_dir / "stories.csv"))
         log.info("resuming %s at story %d", run_dir, start)
     else:
+        if run_dir.exists() and not run_dir.is_dir():
+            raise RunExistsError(f"{run_dir} exists and is a file; the run directory must be a "
+                                 "new or empty folder")
         if run_dir.exists() and any(run_dir.iterdir()):
             raise RunExistsError(f"{run_dir} exists and is not empty; use --resume to continue it")
         run_dir.mkdir(parents=True, exist_ok=True)

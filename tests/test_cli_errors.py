@@ -1,0 +1,78 @@
+"""Bad input, command by command: one line naming the input, a documented exit code (2: bad
+input, 4: no OpenGL), no traceback, and nothing left behind."""
+
+import os
+import subprocess
+import sys
+
+import pytest
+
+from arm_reach.cli import main
+
+
+def files(path):
+    return sorted(p.relative_to(path) for p in path.rglob("*"))
+
+
+def case(tmp_path):
+    """What each case may prepare in tmp_path/in; anything new under tmp_path is left behind."""
+    src = tmp_path / "in"
+    src.mkdir()
+    (src / "a_file").write_text("mine")
+    run = src / "damaged_run"
+    run.mkdir()
+    (run / "config.yaml").write_text("seed: [unclosed\n")
+    return src
+
+
+CASES = [  # (argv, exit code, what the message must name)
+    (["train", "smoke", "--out", "{in}/a_file"], 2, "a_file exists and is a file"),
+    (["train", "--resume", "{in}/damaged_run"], 2, "config.yaml: not valid YAML"),
+    (["train", "smoke", "--out", "{tmp}/run", "--set", "agent.device=cuda"], 2, "agent.device"),
+    (["train", "smoke", "--out", "{tmp}/run", "--set", "env.arm=no_such_arm"], 2, "no_such_arm"),
+    (["train", "smoke", "--out", "{tmp}/run", "--set", "agent.compile=yes"], 2,
+     "agent.compile: expected bool, got 'yes'"),
+    (["train", "smoke", "--out", "{tmp}/run", "--set", "story.end_rule=streak"], 2,
+     "story.end_rule"),
+    (["evaluate", "arm_2dof_simplification", "--out", "{in}"], 2, "--out"),
+    (["evaluate", "{tmp}/no_such_run"], 2, "no_such_run"),
+    (["compare", "smoke", "--workers", "0", "--out", "{tmp}/cmp"], 2, "--workers"),
+    (["compare", "smoke", "--seeds", "0", "--out", "{tmp}/cmp"], 2, "--seeds"),
+    (["compare", "smoke", "--conditions", "easy", "--out", "{tmp}/cmp"], 2, "--conditions"),
+    (["report", "{tmp}/no_such_dir"], 2, "no_such_dir"),
+    (["video", "arm_2dof_simplification", "--story", "1", "--out", "{tmp}/v.mp4"], 2, "--story"),
+    (["video", "arm_2dof_simplification", "--size", "100", "--out", "{tmp}/v.mp4"], None,
+     "--size"),
+    (["layout", "smoke", "--set", "layout.train.azimuths=0"], 2, "layout.train.azimuths"),
+]
+
+
+@pytest.mark.parametrize("argv,code,needle", CASES, ids=[" ".join(c[0][:2]) + f" {i}"
+                                                        for i, c in enumerate(CASES)])
+def test_bad_input_gives_one_line_and_leaves_nothing(tmp_path, capsys, argv, code, needle):
+    src = case(tmp_path)
+    before = files(tmp_path)
+    argv = [a.format(tmp=tmp_path, **{"in": src}) for a in argv]
+    got = main(argv)
+    err = capsys.readouterr().err.strip()
+    if code is None:  # rendering: 2 (bad size) where OpenGL works, 4 where it does not
+        assert got in (2, 4)
+        if got == 4:
+            return
+    else:
+        assert got == code
+    assert len(err.splitlines()) == 1 and needle in err, err  # one line, never glued to a bar
+    assert err.startswith(f"arm-reach {argv[0]}: error:")
+    assert "Traceback" not in err
+    assert files(tmp_path) == before  # nothing left behind
+    assert (src / "a_file").read_text() == "mine"
+
+
+@pytest.mark.parametrize("command", [["train", "smoke"], ["video", "arm_2dof_simplification"]])
+def test_a_mujoco_gl_value_that_mujoco_refuses_is_one_line(tmp_path, command):
+    proc = subprocess.run([sys.executable, "-m", "arm_reach.cli", *command, "--out",
+                           str(tmp_path / "x")], env={**os.environ, "MUJOCO_GL": "glx"},
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 4, proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1 and "MUJOCO_GL" in proc.stderr
+    assert not (tmp_path / "x").exists()
