@@ -43,24 +43,32 @@ def cmd_train(args: argparse.Namespace) -> int:
         from arm_reach.io import read_csv
         done = min(len(read_csv(run_dir / "stories.csv")), n_stories)
     bars: list = []  # drawn at the first episode, so that an error before it stands alone
+    story_wins = [0, 0]  # successes, episodes in the story so far
 
-    def bar():
+    def bar(i: int):
         if not bars:
             bars.append(tqdm(total=n_stories, initial=done, unit="story", dynamic_ncols=True,
-                             disable=args.quiet))
-        return bars[0]
+                             disable=args.quiet, position=0))
+            bars.append(tqdm(unit="episode", dynamic_ncols=True, disable=args.quiet,
+                             position=1, leave=False))
+        return bars[i]
 
     def on_episode(r: dict) -> None:
-        bar().set_postfix_str(f"ep {r['episode']} size {r['target_size']:.3f} "
-                              f"{r['phase']} steps {r['cum_steps']}", refresh=False)
-        if r["episode"] % 10 == 0:
-            bar().refresh()
+        story_wins[0] += r["success"]
+        story_wins[1] += 1
+        episodes = bar(1)
+        episodes.update(1)
+        episodes.set_postfix_str(f"story {r['story']}: {r['phase']}, T_S {r['target_size']:.3f}, "
+                                 f"success {story_wins[0] / story_wins[1]:.2f}, "
+                                 f"learning steps {r['cum_steps']:,}", refresh=False)
 
     def on_story(r: dict) -> None:
-        bar().update(1)
-        bar().write(f"story {r['story']}: {r['episodes']} episodes, {r['steps']} steps, "
-                    f"solved {bool(r['solved'])}, reliability {_fmt(r['reliability'])}, "
-                    f"train {_fmt(r['train_success'])}, test {_fmt(r['test_success'])}")
+        story_wins[:] = [0, 0]
+        bar(1).reset()
+        bar(0).update(1)
+        bar(0).write(f"story {r['story']}: {r['episodes']} episodes, {r['steps']} steps, "
+                     f"solved {bool(r['solved'])}, reliability {_fmt(r['reliability'])}, "
+                     f"train {_fmt(r['train_success'])}, test {_fmt(r['test_success'])}")
 
     try:
         train(config, run_dir, resume=bool(args.resume), on_episode=on_episode,
@@ -91,8 +99,23 @@ def _default_out(config) -> Path:
 def cmd_evaluate(args: argparse.Namespace) -> int:
     if args.out and Path(args.out).is_dir():
         raise ValueError(f"--out: {args.out} is a directory; give the path of a JSON file")
+    from tqdm import tqdm
+
     from arm_reach.training.evaluate import evaluate_agent
-    result = evaluate_agent(args.agent, out=args.out)
+    bars: list = []
+
+    def on_done(finished: int, total: int) -> None:
+        if not bars:
+            bars.append(tqdm(total=total, unit="episode", dynamic_ncols=True,
+                             desc="evaluating", leave=False))
+        bars[0].n = finished
+        bars[0].refresh()
+
+    try:
+        result = evaluate_agent(args.agent, out=args.out, on_done=on_done)
+    finally:
+        for b in bars:
+            b.close()
     print(result["table"])
     print(f"written to {result['path']}")
     return 0
@@ -141,25 +164,30 @@ def cmd_layout(args: argparse.Namespace) -> int:
 def cmd_compare(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from arm_reach.compare import compare, members
+    from arm_reach.compare import compare, members, stories_done
+    from arm_reach.env.layout import set_size
     from arm_reach.report import report
+    from arm_reach.training.run import story_order
 
     if args.workers < 1:
         raise ValueError(f"--workers: must be >= 1, got {args.workers}")
     todo = members(args.config, args.seeds, [c.strip() for c in args.conditions.split(",")],
                    args.set or [])
     out = Path(args.out)
+    names = [m.name for m in todo]
     done0 = sum(m.status(out) == "done" for m in todo) if out.is_dir() else 0
-    bar = tqdm(total=len(todo), initial=done0, unit="run", dynamic_ncols=True,
-               disable=args.quiet)
+    total = sum(len(story_order(m.config, set_size(m.config.layout.train))) for m in todo)
+    bar = tqdm(total=total, initial=stories_done(out, names) if out.is_dir() else 0,
+               unit="story", dynamic_ncols=True, disable=args.quiet)
+    bar.set_postfix_str(f"runs done {done0}/{len(todo)}")
 
     def on_progress(done: int, running: int) -> None:
-        bar.n = done0 + done
-        bar.set_postfix_str(f"running {running}")
+        bar.n = stories_done(out, names)
+        bar.set_postfix_str(f"runs done {done0 + done}/{len(todo)}, running {running}")
 
     wall = compare(todo, out, workers=args.workers, backend=args.backend, address=args.address,
                    on_progress=on_progress, lockstep=args.lockstep)
-    bar.n = len(todo)
+    bar.n = total
     bar.close()
     print(f"{len(todo)} runs in {out} ({wall / 60:.1f} min this time)")
     print(f"report: {report(out)}")

@@ -66,12 +66,13 @@ def stories_done(out: Path, names: list[str]) -> int:
 
 
 def run_group(group: list[Member], out: Path,
-              on_finish: Callable[[int], None] | None = None) -> list[str]:
+              on_finish: Callable[[int], None] | None = None,
+              on_story: Callable[[int, dict], None] | None = None) -> list[str]:
     """Train (or resume) these members (none finished) in lockstep in this process, with one
-    batched agent; `on_finish(i)` when member i is done."""
+    batched agent; `on_finish(i)` when member i is done, `on_story(i, row)` per story."""
     from arm_reach.training.lockstep import run_lockstep
     run_lockstep([(m.config, out / m.name, m.status(out) == "resume") for m in group],
-                 on_finish)
+                 on_finish, on_story)
     return [m.name for m in group]
 
 
@@ -114,9 +115,13 @@ def compare(todo: list[Member], out: Path, workers: int = 2, backend: str = "loc
     if lockstep and backend != "local":
         raise ValueError("--lockstep runs on this machine: use it with --backend local")
     if lockstep and workers == 1:
-        finished = []
-        run_group(todo, out, on_finish=lambda i: (finished.append(i), on_progress and on_progress(
-            len(finished), len(todo) - len(finished))))
+        finished: list[int] = []
+
+        def progress(*_) -> None:
+            if on_progress is not None:
+                on_progress(len(finished), len(todo) - len(finished))
+        run_group(todo, out, on_finish=lambda i: (finished.append(i), progress()),
+                  on_story=progress)
     elif backend == "local":
         run_local(todo, out, workers, on_progress, lockstep)
     elif backend == "ray":

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable
 from pathlib import Path
 
 from arm_reach.agents import load_agent
@@ -45,12 +46,14 @@ def _table(result: dict) -> str:
     return "\n".join(lines)
 
 
-def evaluate_agent(source: str | Path, out: str | Path | None = None) -> dict:
-    """Noise-free evaluation at S_min on all training and test targets; writes JSON."""
+def evaluate_agent(source: str | Path, out: str | Path | None = None,
+                   on_done: Callable[[int, int], None] | None = None) -> dict:
+    """Noise-free evaluation at S_min on all training and test targets; writes JSON.
+    `on_done(finished, total)` reports the episodes finished."""
     path = resolve_agent(source)
     agent, config = load_agent(path)
     train, test = target_layout(load_physics(config.env.arm), config.layout)
-    result = Evaluator(config, {"train": train, "test": test}).run(agent)
+    result = Evaluator(config, {"train": train, "test": test}).run(agent, on_done)
     if out is None:  # beside the agent, unless it is a shipped one: then the current folder
         name = f"{path.stem}_evaluation.json"
         try:

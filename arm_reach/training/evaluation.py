@@ -6,6 +6,8 @@ Evaluation steps are not learning steps: nothing here touches a memory or an opt
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from arm_reach.agents import DDPG
@@ -22,8 +24,9 @@ class Evaluator:
         self.seeds = seq.generate_state(len(self.targets))  # one fixed start pose per target
         self.envs = [make_env(config.env.arm, seed=0, config=config.env) for _ in self.targets]
 
-    def run(self, agent: DDPG) -> dict:
-        """Per set: success fraction and mean steps of the successful episodes."""
+    def run(self, agent: DDPG, on_done: Callable[[int, int], None] | None = None) -> dict:
+        """Per set: success fraction and mean steps of the successful episodes.
+        `on_done(finished, total)` whenever episodes finish."""
         envs, size = self.envs, self.config.curriculum.s_min
         obs = []
         for env, target, seed in zip(envs, self.targets, self.seeds):
@@ -44,6 +47,8 @@ class Evaluator:
                 if ts.last():
                     active[i] = False
                     success[i] = ts.discount == 0.0
+            if on_done is not None and not active[idx].all():
+                on_done(int((~active).sum()), len(envs))
         out, start = {}, 0
         for name, n in self.sets.items():
             s, k = success[start:start + n], steps[start:start + n]
