@@ -177,18 +177,20 @@ def cmd_compare(args: argparse.Namespace) -> int:
     names = [m.name for m in todo]
     done0 = sum(m.status(out) == "done" for m in todo) if out.is_dir() else 0
     total = sum(len(story_order(m.config, set_size(m.config.layout.train))) for m in todo)
-    bar = tqdm(total=total, initial=stories_done(out, names) if out.is_dir() else 0,
-               unit="story", dynamic_ncols=True, disable=args.quiet)
-    bar.set_postfix_str(f"runs done {done0}/{len(todo)}")
+    bars: list = []  # drawn at the first progress report, so that an error before it stands alone
 
     def on_progress(done: int, running: int) -> None:
-        bar.n = stories_done(out, names)
-        bar.set_postfix_str(f"runs done {done0 + done}/{len(todo)}, running {running}")
+        if not bars:
+            bars.append(tqdm(total=total, unit="story", dynamic_ncols=True, disable=args.quiet))
+        bars[0].n = stories_done(out, names)
+        bars[0].set_postfix_str(f"runs done {done0 + done}/{len(todo)}, running {running}")
 
-    wall = compare(todo, out, workers=args.workers, backend=args.backend, address=args.address,
-                   on_progress=on_progress, lockstep=args.lockstep)
-    bar.n = total
-    bar.close()
+    try:
+        wall = compare(todo, out, workers=args.workers, backend=args.backend,
+                       address=args.address, on_progress=on_progress, lockstep=args.lockstep)
+    finally:
+        for b in bars:
+            b.close()
     print(f"{len(todo)} runs in {out} ({wall / 60:.1f} min this time)")
     print(f"report: {report(out)}")
     return 0
@@ -198,6 +200,12 @@ def cmd_report(args: argparse.Namespace) -> int:
     from arm_reach.report import report
     print(f"report: {report(Path(args.out), figures=args.figures)}")
     return 0
+
+
+def _close_bars() -> None:
+    from tqdm import tqdm
+    for b in list(getattr(tqdm, "_instances", ())):
+        b.close()
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -303,7 +311,11 @@ def main(argv: list[str] | None = None) -> int:
     from arm_reach.config import ConfigError
     from arm_reach.errors import NonFiniteLossError, RenderError, RunExistsError
     try:
-        return args.func(args)
+        try:
+            return args.func(args)
+        except BaseException:
+            _close_bars()  # an error's message starts on a line of its own
+            raise
     except RenderError as e:
         print(f"arm-reach {args.command}: error: {e}", file=sys.stderr)
         return 4

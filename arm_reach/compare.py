@@ -109,11 +109,18 @@ def compare(todo: list[Member], out: Path, workers: int = 2, backend: str = "loc
     """Run every member that is not finished; returns the wall seconds it took. With
     `lockstep`, the members train in `workers` lockstep groups (one batched agent each); with
     one worker, in this process."""
+    if lockstep and backend != "local":
+        raise ValueError("--lockstep runs on this machine: use it with --backend local")
+    if backend not in ("local", "ray"):
+        raise ValueError(f"--backend: allowed are 'local', 'ray', got {backend!r}")
+    if workers < 1:
+        raise ValueError(f"--workers: must be >= 1, got {workers}")
+    if backend == "ray":
+        from arm_reach.distributed import cluster_address
+        address = cluster_address(address)  # before anything is written
     out.mkdir(parents=True, exist_ok=True)
     t = time.perf_counter()
     todo = [m for m in todo if m.status(out) != "done"]
-    if lockstep and backend != "local":
-        raise ValueError("--lockstep runs on this machine: use it with --backend local")
     if lockstep and workers == 1:
         finished: list[int] = []
 
@@ -124,9 +131,7 @@ def compare(todo: list[Member], out: Path, workers: int = 2, backend: str = "loc
                   on_story=progress)
     elif backend == "local":
         run_local(todo, out, workers, on_progress, lockstep)
-    elif backend == "ray":
+    else:
         from arm_reach.distributed import run_ray
         run_ray(todo, out, address, on_progress)
-    else:
-        raise ValueError(f"--backend: allowed are 'local', 'ray', got {backend!r}")
     return time.perf_counter() - t

@@ -11,7 +11,9 @@ Ray is an optional extra: `pip install 'arm-reach[ray]'`.
 from __future__ import annotations
 
 import io
+import os
 import shutil
+import socket
 import tarfile
 import tempfile
 from collections.abc import Callable
@@ -57,6 +59,29 @@ def train_packed(config_dict: dict, partial: bytes | None) -> bytes:
         return _pack(run_dir)
 
 
+PROBE_TIMEOUT_S = 5.0
+
+
+def cluster_address(address: str | None) -> str:
+    """The cluster the user named (--address, else RAY_ADDRESS), checked to answer on TCP
+    within seconds: Ray's own client retries an unreachable address for many minutes. Ray's
+    local cluster file (a cluster started earlier, maybe long gone) is never taken as one."""
+    address = address or os.environ.get("RAY_ADDRESS")
+    if not address or address == "auto":
+        raise ValueError("--address: --backend ray needs the address of a running cluster "
+                         "(HOST:PORT, or RAY_ADDRESS); start one with `ray start --head`")
+    hostport = address.split("://", 1)[-1]
+    host, sep, port = hostport.rpartition(":")
+    if not sep or not port.isdigit():
+        raise ValueError(f"--address: expected HOST:PORT, got {address!r}")
+    try:
+        socket.create_connection((host, int(port)), timeout=PROBE_TIMEOUT_S).close()
+    except OSError as e:
+        raise ValueError(f"--address {address}: no Ray cluster answers there "
+                         f"({type(e).__name__}: {e}); start one with `ray start --head`") from None
+    return address
+
+
 def run_ray(todo: list, out: Path, address: str | None,
             on_progress: Callable[[int, int], None] | None = None) -> None:
     try:
@@ -65,7 +90,7 @@ def run_ray(todo: list, out: Path, address: str | None,
         raise ValueError(INSTALL_HINT) from None
     from arm_reach.config import to_dict
 
-    ray.init(address=address or "auto", log_to_driver=False)
+    ray.init(address=cluster_address(address), log_to_driver=False)
     try:
         task = ray.remote(num_cpus=1)(train_packed)
         refs = {}

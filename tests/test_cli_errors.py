@@ -39,6 +39,9 @@ CASES = [  # (argv, exit code, what the message must name)
     (["compare", "smoke", "--workers", "0", "--out", "{tmp}/cmp"], 2, "--workers"),
     (["compare", "smoke", "--seeds", "0", "--out", "{tmp}/cmp"], 2, "--seeds"),
     (["compare", "smoke", "--conditions", "easy", "--out", "{tmp}/cmp"], 2, "--conditions"),
+    (["compare", "smoke", "--backend", "ray", "--address", "127.0.0.1:1", "--out", "{tmp}/cmp"],
+     2, "--address 127.0.0.1:1: no Ray cluster answers there"),
+    (["compare", "smoke", "--backend", "ray", "--out", "{tmp}/cmp"], 2, "--address"),
     (["report", "{tmp}/no_such_dir"], 2, "no_such_dir"),
     (["video", "arm_2dof_simplification", "--story", "1", "--out", "{tmp}/v.mp4"], 2, "--story"),
     (["video", "arm_2dof_simplification", "--size", "100", "--out", "{tmp}/v.mp4"], None,
@@ -49,7 +52,9 @@ CASES = [  # (argv, exit code, what the message must name)
 
 @pytest.mark.parametrize("argv,code,needle", CASES, ids=[" ".join(c[0][:2]) + f" {i}"
                                                         for i, c in enumerate(CASES)])
-def test_bad_input_gives_one_line_and_leaves_nothing(tmp_path, capsys, argv, code, needle):
+def test_bad_input_gives_one_line_and_leaves_nothing(tmp_path, capsys, monkeypatch, argv, code,
+                                                    needle):
+    monkeypatch.delenv("RAY_ADDRESS", raising=False)
     src = case(tmp_path)
     before = files(tmp_path)
     argv = [a.format(tmp=tmp_path, **{"in": src}) for a in argv]
