@@ -278,7 +278,7 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--size", type=int, default=480, help="frame size in pixels, a multiple of 16")
     v.add_argument("--camera", default="top", help="camera name in the MJCF (default top)")
     v.add_argument("--curriculum", action="store_true", help="render recorded training episodes")
-    v.add_argument("--story", type=int, help="with --curriculum: the story (0-based)")
+    v.add_argument("--story", type=int, help="with --curriculum: the story (numbered from 1)")
     v.add_argument("--frame-skip", type=int, help="control steps per frame (curriculum: 4)")
     v.set_defaults(func=cmd_video)
 

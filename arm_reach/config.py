@@ -163,8 +163,9 @@ class EvaluationConfig:
 
 @dataclass(frozen=True)
 class RecordingConfig:
-    stories: tuple[int, ...] = _f((), "stories (0-based) whose episodes are recorded for "
-                                  "curriculum videos; [] records none", lo=0, allow_empty=True)
+    stories: tuple[int, ...] = _f((), "stories (numbered from 1) whose episodes are recorded "
+                                  "for curriculum videos; [] records none", lo=1,
+                                  allow_empty=True)
     every: int = _f(10, "record every N-th episode of those stories", lo=1)
 
 
@@ -196,9 +197,9 @@ class Config:
             raise ConfigError(f"story.count: must be <= the {n_train} training targets of "
                               f"layout.train (or null), got {self.story.count}")
         n_stories = self.story.count or n_train
-        late = [s for s in self.recording.stories if s >= n_stories]
+        late = [s for s in self.recording.stories if s > n_stories]
         if late:
-            raise ConfigError(f"recording.stories: stories are 0..{n_stories - 1}, got {late}")
+            raise ConfigError(f"recording.stories: stories are 1..{n_stories}, got {late}")
         if self.agent.batch_size > self.memory.capacity:
             raise ConfigError(f"agent.batch_size: must be <= memory.capacity "
                               f"({self.memory.capacity}), got {self.agent.batch_size}")

@@ -100,14 +100,18 @@ def _plot_per_story(runs: dict, col: str, ylabel: str, title: str, path: Path,
 
 
 def _plot_target_size(runs: dict, story: int, path: Path) -> None:
-    """Figure 4: the target size over the episodes of one story, successes marked."""
+    """Figure 4: the target size over the episodes of the run's `story`-th story (from 1),
+    successes marked."""
     import matplotlib.pyplot as plt
 
     from arm_reach.plots import save_figure
     fig, ax = plt.subplots(figsize=(6.4, 4))
     for cond, rs in sorted(runs.items()):
         r = min(rs, key=lambda r: r["seed"])
-        eps = [e for e in r["episodes"] if int(e["story"]) == story]
+        if len(r["stories"]) < story:
+            continue
+        number = r["stories"][story - 1]["story"]  # (runs before 2026-12-14 counted from 0)
+        eps = [e for e in r["episodes"] if e["story"] == number]
         if not eps:
             continue
         x = np.array([int(e["episode"]) for e in eps])
@@ -118,7 +122,7 @@ def _plot_target_size(runs: dict, story: int, path: Path) -> None:
         fine = [int(e["episode"]) for e in eps if e["phase"] == "fine_tune"]
         if fine:
             ax.axvline(fine[0], color=COLORS.get(cond), ls=":", lw=1)
-    ax.set_xlabel(f"episode of story {story + 1}  (circles: success; dotted: fine-tune starts)")
+    ax.set_xlabel(f"episode of story {story}  (circles: success; dotted: fine-tune starts)")
     ax.set_ylabel("target radius T_S (m)")
     ax.set_title("Figure 4: target size adaptation")
     ax.grid(alpha=0.3)
@@ -172,7 +176,7 @@ def _per_story(runs: dict, n_st: int) -> list[str]:
     return [*lines, ""]
 
 
-def report(out: Path, figures: Path | None = None, story_for_fig4: int = 0,
+def report(out: Path, figures: Path | None = None, story_for_fig4: int = 1,
            seed: int = 0) -> Path:
     """Draw figure4..7.png and write results.md in `out` (figures in `figures` if given)."""
     out = Path(out)

@@ -50,7 +50,7 @@ def main() -> None:
     p.add_argument("--size", type=int, default=480)
     p.add_argument("--frames", type=int, default=300)
     p.add_argument("--curriculum", help="a run directory with recordings/")
-    p.add_argument("--story", type=int, default=0)
+    p.add_argument("--story", type=int, default=1)
     args = p.parse_args()
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, "
           f"MUJOCO_GL={os.environ['MUJOCO_GL']}")

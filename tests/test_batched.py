@@ -19,7 +19,7 @@ def without_wall(rows):
 
 @pytest.mark.parametrize("overrides", [
     [],
-    ["memory.relabel_size=true", "env.observe_size=true", "recording.stories=[1]",
+    ["memory.relabel_size=true", "env.observe_size=true", "recording.stories=[2]",
      "recording.every=2"],
     ["env.arm=arm_6dof", "story.count=1", "story.max_episodes=4"],
     ["env.joints=kinematic", "story.end_rule=cumulative", "story.max_steps=600"],
@@ -35,8 +35,8 @@ def test_batched_and_reference_runs_are_identical(tmp_path, overrides):
     b = torch.load(fast / "agent.pt", weights_only=False)["agent"]
     assert all(torch.equal(x, y) for name in ("actor", "critic") for x, y in zip(a[name], b[name]))
     if config.recording.stories:
-        assert (fast / "recordings" / "story_0001.npz").read_bytes() == (
-            ref / "recordings" / "story_0001.npz").read_bytes()
+        assert (fast / "recordings" / "story_0002.npz").read_bytes() == (
+            ref / "recordings" / "story_0002.npz").read_bytes()
 
 
 def test_batched_transitions_equal_the_reference_ones():

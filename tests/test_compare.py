@@ -51,7 +51,7 @@ def test_compare_resumes_a_killed_member(tmp_path):
                             env={**os.environ, "MUJOCO_GL": "disable"}, start_new_session=True,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 300
-    while time.time() < deadline and not (run / "checkpoints" / "story_0000.pt").exists():
+    while time.time() < deadline and not (run / "checkpoints" / "story_0001.pt").exists():
         time.sleep(0.05)
     os.killpg(proc.pid, signal.SIGKILL)  # the command and its worker processes
     proc.wait()

@@ -34,7 +34,7 @@ def run_py(code: str) -> dict:
 def smoke_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("run") / "run"
     assert main(["train", "smoke", "--out", str(out), "-q", "--set", "story.count=1",
-                 "--set", "recording.stories=[0]", "--set", "recording.every=4"]) == 0
+                 "--set", "recording.stories=[1]", "--set", "recording.every=4"]) == 0
     return out
 
 
@@ -90,7 +90,7 @@ import json
 from arm_reach.env import load_physics
 from arm_reach.render import render_traces
 from arm_reach.training.recording import load_traces
-traces = load_traces({str(smoke_run / "recordings" / "story_0000.npz")!r})
+traces = load_traces({str(smoke_run / "recordings" / "story_0001.npz")!r})
 n = render_traces(load_physics("arm_2dof"), traces[:1], {str(tmp_path / "c.mp4")!r},
                   size=96, hold_s=0.0)
 import imageio.v2 as imageio
@@ -103,8 +103,8 @@ print(json.dumps({{"frames": n, "steps": len(traces[0].qpos) - 1,
 def test_curriculum_recording_is_written_during_training(smoke_run):
     from arm_reach.io import read_csv
     from arm_reach.training.recording import load_traces
-    traces = load_traces(smoke_run / "recordings" / "story_0000.npz")
-    episodes = [e for e in read_csv(smoke_run / "episodes.csv") if e["story"] == "0"]
+    traces = load_traces(smoke_run / "recordings" / "story_0001.npz")
+    episodes = [e for e in read_csv(smoke_run / "episodes.csv") if e["story"] == "1"]
     assert len(traces) == len(range(0, len(episodes), 4))
     for k, tr in enumerate(traces):
         e = episodes[4 * k]

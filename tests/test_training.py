@@ -88,7 +88,7 @@ def test_train_end_to_end_writes_the_run_directory(tmp_path, capsys):
     out = tmp_path / "run"
     assert main(["train", "smoke", "--out", str(out), "--seed", "3", "-q"]) == 0
     for name in ("config.yaml", "episodes.csv", "stories.csv", "checkpoint.pt", "agent.pt",
-                 "metrics.json", "checkpoints/story_0000.pt", "checkpoints/story_0001.pt"):
+                 "metrics.json", "checkpoints/story_0001.pt", "checkpoints/story_0002.pt"):
         assert (out / name).is_file(), name
     assert load_config(out / "config.yaml").seed == 3
     eps, sts = read_csv(out / "episodes.csv"), read_csv(out / "stories.csv")
@@ -128,7 +128,7 @@ def test_resume_after_sigkill_gives_the_same_run(tmp_path):
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 120
     while time.time() < deadline:  # kill once the second story's checkpoint is down
-        if (run / "checkpoints" / "story_0001.pt").exists():
+        if (run / "checkpoints" / "story_0002.pt").exists():
             break
         time.sleep(0.05)
     proc.send_signal(signal.SIGKILL)
@@ -268,14 +268,14 @@ def test_resume_killed_after_the_last_checkpoint_keeps_the_final_evaluation(tmp_
 def test_story_checkpoints_are_loadable_agents(tmp_path):
     from arm_reach.agents import load_agent
     run = train(SMOKE, tmp_path / "run")
-    agent, config = load_agent(run / "checkpoints" / "story_0000.pt")
+    agent, config = load_agent(run / "checkpoints" / "story_0001.pt")
     assert config == SMOKE and agent.act(np.zeros(7)).shape == (2,)
 
 
 @pytest.mark.parametrize("override,needle", [
     ("story.count=73", "story.count: must be <= the 72 training targets"),
     ("agent.batch_size=6000", "agent.batch_size: must be <= memory.capacity"),
-    ("recording.stories=[5]", "recording.stories: stories are 0..1"),
+    ("recording.stories=[5]", "recording.stories: stories are 1..2"),
     ("seed=-1", "seed: must be >= 0"),
 ])
 def test_impossible_configs_are_refused(override, needle):

@@ -8,6 +8,9 @@ run_dir/
   checkpoint.pt        everything needed to resume after the last finished story
   checkpoints/story_NNNN.pt   the agent after each story
   recordings/story_NNNN.npz   joint trajectories of recorded episodes (config `recording`)
+
+Stories are numbered from 1 wherever a person reads them: the CSVs, the file names, the
+progress lines, the figures, `recording.stories` and `arm-reach video --story`.
   agent.pt             the final agent (written when the run is complete)
   metrics.json         the final evaluation
 """
@@ -171,7 +174,7 @@ def run_member(learner: Learner, run_dir: Path, resume: bool = False,
             _restore(learner, state)
             start, wall0 = state["next_story"], state["wall_s"]
             final = state.get("final_eval", {})
-            keep = lambda rows: [r for r in rows if int(r["story"]) < start]  # noqa: E731
+            keep = lambda rows: [r for r in rows if int(r["story"]) <= start]  # noqa: E731
             episodes = keep(read_csv(run_dir / "episodes.csv"))
             stories = keep(read_csv(run_dir / "stories.csv"))
         log.info("resuming %s at story %d", run_dir, start)
@@ -188,14 +191,15 @@ def run_member(learner: Learner, run_dir: Path, resume: bool = False,
     for story in range(start, len(order)):
         t0 = time.perf_counter()
         target = train_targets[order[story]]
-        result = yield from run_story(learner, story, target, on_episode=lambda r: (
+        number = story + 1  # stories are numbered from 1
+        result = yield from run_story(learner, number, target, on_episode=lambda r: (
             episodes.append(r), on_episode and on_episode(r)))
         last = story == len(order) - 1
         ev = {}
         if evaluator is not None and ((story + 1) % config.evaluation.every == 0 or last):
             ev = evaluator.run(learner.agent)
             final = ev
-        row = {"story": story, "target_index": int(order[story]),
+        row = {"story": number, "target_index": int(order[story]),
                **{f"target_{k}": round(float(v), 6) for k, v in zip("xyz", target)},
                "episodes": result.episodes, "steps": result.steps,
                "cum_steps": learner.cum_steps, "solved": int(result.solved),
@@ -206,11 +210,11 @@ def run_member(learner: Learner, run_dir: Path, resume: bool = False,
                "wall_s": round(time.perf_counter() - t0, 3)}
         stories.append(row)
         if result.traces:
-            save_traces(run_dir / "recordings" / f"story_{story:04d}.npz", result.traces)
+            save_traces(run_dir / "recordings" / f"story_{number:04d}.npz", result.traces)
         write_csv(run_dir / "episodes.csv", EPISODE_COLUMNS, episodes)
         write_csv(run_dir / "stories.csv", STORY_COLUMNS, stories)
-        save_agent(run_dir / "checkpoints" / f"story_{story:04d}.pt", learner.agent, config,
-                   {"story": story, **{k: _json_safe(v) for k, v in ev.items()}})
+        save_agent(run_dir / "checkpoints" / f"story_{number:04d}.pt", learner.agent, config,
+                   {"story": number, **{k: _json_safe(v) for k, v in ev.items()}})
         atomic_torch_save(ckpt, {**_state(learner, story + 1, time.perf_counter() - t_run),
                                  "final_eval": final})
         if on_story is not None:

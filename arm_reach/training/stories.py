@@ -118,7 +118,8 @@ class StoryResult:
 
 def run_story(learner: Learner, story: int, target: np.ndarray,
               on_episode: Callable[[dict], None] | None = None) -> Requests:
-    """One story: a fixed target position, episodes until the fine-tune phase ends."""
+    """Story number `story` (from 1): a fixed target position, episodes until the fine-tune
+    phase ends."""
     rec = learner.config.recording
     recording = story in rec.stories
     traces: list[EpisodeTrace] = []
@@ -138,7 +139,7 @@ def run_story(learner: Learner, story: int, target: np.ndarray,
         controller.record(success, n)
         if trace is not None:
             trace.success = success
-            trace.caption = (f"story {story + 1}, episode {controller.episode}: {phase}, "
+            trace.caption = (f"story {story}, episode {controller.episode}: {phase}, "
                              f"T_S {size:.3f} m, {'reached' if success else 'not reached'}")
             traces.append(trace)
         if on_episode is not None:
