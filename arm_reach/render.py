@@ -81,11 +81,17 @@ def make_renderer(model, size: int):
 
 
 def _caption(frame: np.ndarray, text: str) -> np.ndarray:
+    """`text` in white on a dark band across the top: readable over any scene, sky or floor."""
     if not text:
         return frame
     from PIL import Image, ImageDraw  # pillow comes with matplotlib
     img = Image.fromarray(frame)
-    ImageDraw.Draw(img).text((8, 6), text, fill=(20, 20, 20))
+    draw = ImageDraw.Draw(img)
+    left, top, right, bottom = draw.textbbox((8, 6), text)
+    band = np.asarray(img).copy()
+    band[: bottom + 6] = (band[: bottom + 6] * 0.35).astype(np.uint8)  # darken under the text
+    img = Image.fromarray(band)
+    ImageDraw.Draw(img).text((8, 6), text, fill=(255, 255, 255))
     return np.asarray(img)
 
 

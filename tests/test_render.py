@@ -133,3 +133,13 @@ def test_size_must_be_a_multiple_of_16():
     from arm_reach.render import make_renderer
     with pytest.raises(ValueError, match="multiple of 16"):
         make_renderer(None, 100)
+
+
+@pytest.mark.parametrize("background", [0, 128, 255])
+def test_caption_is_readable_on_any_background(background):
+    from arm_reach.render import _caption
+    frame = np.full((64, 320, 3), background, np.uint8)
+    out = _caption(frame, "story 1, episode 3: adapt, T_S 0.034 m")
+    band = out[:20].astype(int).sum(-1)
+    assert band.max() - band.min() > 400  # white text against a dark band, whatever the scene
+    np.testing.assert_array_equal(out[40:], frame[40:])  # the scene below is untouched
