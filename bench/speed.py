@@ -18,19 +18,26 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
 
-def arm_reach_rate(hidden: list[int], steps: int, compile_: bool) -> float:
+def arm_reach_rate(hidden: list[int], steps: int, compile_: bool, engine: str) -> float:
+    """One run's story loop on `engine` (batched: the default; reference: dm_control's step)."""
+    from lockstep_speed import endless
+
     from arm_reach.config import load_config
+    from arm_reach.training.batched import drive_batched
     from arm_reach.training.run import build_learner
-    from arm_reach.training.stories import drive, run_episode
+    from arm_reach.training.stories import drive
     learner = build_learner(load_config("paper", [f"agent.hidden={hidden}",
                                                   "memory.capacity=100000",
                                                   f"agent.compile={str(compile_).lower()}"]))
     learner.env.task.target_position = np.array([5.0, 0.0, 0.0])  # full 800-step episodes
-    agent = learner.agent.agent
-    drive(run_episode(learner, 0.01, to_main=True), agent)  # warm up (and compile)
-    done, t = 0, time.perf_counter()
-    while done < steps:
-        done += drive(run_episode(learner, 0.01, to_main=True), agent)[1]
+
+    def run(n: int) -> int:
+        if engine == "batched":
+            return drive_batched([endless(n)], [learner], learner.agent.agent)[0]
+        return drive(endless(n), learner)
+    run(800)  # warm up (and compile)
+    t = time.perf_counter()
+    done = run(steps)
     return done / (time.perf_counter() - t)
 
 
@@ -57,16 +64,18 @@ def main() -> None:
     torch.set_num_threads(1)
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, torch {torch.__version__}, "
           f"1 torch thread, batch 64, one update per step, {args.steps} timed steps")
-    print("arm-reach: the default agent.compile=true, and eagerly (compile=false)")
-    print(f"{'hidden':<12} {'arm-reach':>10} {'eager':>7} {'SB3 DDPG':>9} {'ratio':>6} "
-          f"{'eager ratio':>12}   (learning steps/s)")
+    print("arm-reach: the defaults (batched engine, agent.compile=true); the reference engine "
+          "(dm_control's step), compiled; the batched engine eagerly (compile=false)")
+    print(f"{'hidden':<12} {'arm-reach':>10} {'reference':>10} {'eager':>7} {'SB3 DDPG':>9} "
+          f"{'ratio':>6}   (learning steps/s; ratio: arm-reach / SB3)")
     for h in args.hidden or ["400", "400,400"]:
         hidden = [int(x) for x in h.split(",")]
-        ours = arm_reach_rate(hidden, args.steps, True)
-        eager = arm_reach_rate(hidden, args.steps, False)
+        ours = arm_reach_rate(hidden, args.steps, True, "batched")
+        ref = arm_reach_rate(hidden, args.steps, True, "reference")
+        eager = arm_reach_rate(hidden, args.steps, False, "batched")
         theirs = sb3_rate(hidden, args.steps)
-        print(f"{str(hidden):<12} {ours:>10.0f} {eager:>7.0f} {theirs:>9.0f} "
-              f"{ours / theirs:>6.2f} {eager / theirs:>12.2f}")
+        print(f"{str(hidden):<12} {ours:>10.0f} {ref:>10.0f} {eager:>7.0f} {theirs:>9.0f} "
+              f"{ours / theirs:>6.2f}")
 
 
 if __name__ == "__main__":

@@ -18,7 +18,8 @@ import torch  # noqa: E402
 
 from arm_reach.config import load_config  # noqa: E402
 from arm_reach.training.run import build_learner  # noqa: E402
-from arm_reach.training.stories import drive, run_episode  # noqa: E402
+from arm_reach.training.batched import drive_batched  # noqa: E402
+from lockstep_speed import endless  # noqa: E402
 
 
 def measure(hidden: list[int], steps: int, compile_: bool) -> tuple[float, float]:
@@ -27,10 +28,9 @@ def measure(hidden: list[int], steps: int, compile_: bool) -> tuple[float, float
     learner = build_learner(config)
     learner.env.task.target_position = np.array([5.0, 0.0, 0.0])  # unreachable: full episodes
     agent = learner.agent.agent
-    drive(run_episode(learner, 0.01, to_main=True), agent)  # warm up (and compile)
-    done, t = 0, time.perf_counter()
-    while done < steps:
-        done += drive(run_episode(learner, 0.01, to_main=True), agent)[1]
+    drive_batched([endless(800)], [learner], agent)  # warm up (and compile)
+    t = time.perf_counter()
+    done = drive_batched([endless(steps)], [learner], agent)[0]
     loop = done / (time.perf_counter() - t)
 
     rng = np.random.default_rng(0)
