@@ -332,8 +332,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"arm-reach {args.command}: error: {e}", file=sys.stderr)  # mujoco's own check
         return 4
     except KeyboardInterrupt:
-        print("interrupted; a run is resumed with `arm-reach train --resume RUN_DIR`, a "
-              "comparison by running the same compare command again", file=sys.stderr)
+        again = {"train": "before the run directory was made; nothing to resume",
+                 "compare": "; finished runs are kept, and the same compare command again "
+                            "resumes the others"}
+        print(f"interrupted{' ' if args.command == 'train' else ''}"
+              f"{again.get(args.command, '')}", file=sys.stderr)
         return 130
 
 

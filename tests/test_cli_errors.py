@@ -81,3 +81,46 @@ def test_a_mujoco_gl_value_that_mujoco_refuses_is_one_line(tmp_path, command):
     assert proc.returncode == 4, proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1 and "MUJOCO_GL" in proc.stderr
     assert not (tmp_path / "x").exists()
+
+
+def _interrupt(cmd, tmp_path, wait_for, timeout=120):
+    """Start `cmd`, wait until `wait_for()` holds, Ctrl-C its process group; its result."""
+    import signal
+    import time
+    proc = subprocess.Popen([sys.executable, "-m", "arm_reach.cli", *cmd],
+                            env={**os.environ, "MUJOCO_GL": "disable"}, start_new_session=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + timeout
+    while time.time() < deadline and not wait_for() and proc.poll() is None:
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGINT)
+    t = time.time()
+    _, err = proc.communicate(timeout=60)
+    return proc.returncode, err, time.time() - t
+
+
+@pytest.mark.parametrize("early", [True, False])
+def test_ctrl_c_in_train_names_the_run_to_resume(tmp_path, early):
+    run = tmp_path / "run"
+    import time
+    t0 = time.time()  # early: once Python is up (its SIGINT handler), before the run exists
+    code, err, _ = _interrupt(["train", "smoke", "--out", str(run), "-q"], tmp_path,
+                              (lambda: time.time() - t0 > 1.0) if early else
+                              (lambda: (run / "config.yaml").exists()))
+    # (Ctrl-C while Python is still importing can end it by the signal itself: -2)
+    assert code == 130 or (early and code == -2), err
+    lines = [line for line in err.strip().splitlines() if line.strip()]
+    assert len(lines) == 1 and "RUN_DIR" not in err and "Traceback" not in err, err
+    if (run / "config.yaml").exists():
+        assert f"arm-reach train --resume {run}" in err
+        assert main(["train", "--resume", str(run), "-q"]) == 0  # and the resume works
+    else:
+        assert "nothing to resume" in err
+
+
+def test_ctrl_c_stops_a_local_compare(tmp_path):
+    out = tmp_path / "cmp"
+    code, err, took = _interrupt(["compare", "smoke", "--seeds", "2", "--out", str(out), "-q"],
+                                 tmp_path, lambda: any(out.glob("*/config.yaml")))
+    assert code == 130 and took < 60, err  # its worker processes stop with it
+    assert "Traceback" not in err and "the same compare command again resumes" in err
