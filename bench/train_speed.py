@@ -15,11 +15,11 @@ os.environ.setdefault("MUJOCO_GL", "disable")
 
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
+from lockstep_speed import endless  # noqa: E402
 
 from arm_reach.config import load_config  # noqa: E402
-from arm_reach.training.run import build_learner  # noqa: E402
 from arm_reach.training.batched import drive_batched  # noqa: E402
-from lockstep_speed import endless  # noqa: E402
+from arm_reach.training.run import build_learner  # noqa: E402
 
 
 def measure(hidden: list[int], steps: int, compile_: bool) -> tuple[float, float]:

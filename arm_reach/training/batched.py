@@ -148,7 +148,7 @@ def drive_batched(runs: list[Requests], learners: list[Learner], agent: DDPG,
                      next_obs[main_rows], reached[main_rows], dist[main_rows])
         obs[rows] = next_obs
         steps[rows] += 1
-        for j, i in enumerate(rows):
+        for i in rows:
             if traces[i] is not None:
                 traces[i].qpos.append(arms[i].qpos.copy())
 

@@ -34,9 +34,9 @@ from arm_reach.env import make_env, target_layout
 from arm_reach.errors import RunExistsError
 from arm_reach.io import atomic_torch_save, atomic_write_text, read_csv, write_csv
 from arm_reach.memory import MemoryBank, ReplayMemory
+from arm_reach.training.batched import drive_batched
 from arm_reach.training.evaluation import Evaluator
 from arm_reach.training.recording import save_traces
-from arm_reach.training.batched import drive_batched
 from arm_reach.training.stories import Learner, Requests, drive, run_story
 
 log = logging.getLogger(__name__)

@@ -147,8 +147,8 @@ def run_story(learner: Learner, story: int, target: np.ndarray,
                         "target_size": round(size, 9), "success": int(success), "steps": n,
                         "phase": phase, "cum_steps": learner.cum_steps,
                         "noise": round(noise, 9)})
-    return StoryResult(controller.episode, controller.steps, controller.solved, controller.reliability,
-                       traces)
+    return StoryResult(controller.episode, controller.steps, controller.solved,
+                       controller.reliability, traces)
 
 
 def _run(gen: Generator, answer: Callable) -> object:
