@@ -59,3 +59,13 @@ def test_batched_transitions_equal_the_reference_ones():
 def test_a_group_must_share_agent_env_and_memory_settings():
     with pytest.raises(ConfigError, match="memory: lockstep members must share"):
         build_lockstep([load_config("smoke"), load_config("smoke", ["memory.relabel_size=true"])])
+
+
+def test_mujoco_warnings_stop_the_batched_run(tmp_path, monkeypatch):
+    from dm_control.rl.control import PhysicsError
+
+    from arm_reach.training import batched
+    counts = iter(range(1000))
+    monkeypatch.setattr(batched._Arm, "warnings", lambda self: next(counts))  # always more
+    with pytest.raises(PhysicsError, match="MuJoCo warned"):
+        train(load_config("smoke", ["story.count=1", "story.max_episodes=1"]), tmp_path / "r")

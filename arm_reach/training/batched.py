@@ -10,7 +10,8 @@ mini-batch, and one masked update. Episode starts go through the dm_control envi
 
 It computes what `stories.run_episode` (the reference, on dm_control's `Environment.step`)
 computes, transition for transition: `tests/test_batched.py` checks the two for equality.
-What it leaves out of the reference: dm_control's check for MuJoCo warnings after each step.
+MuJoCo's warnings (an unstable simulation) are checked once per episode, at its end, rather
+than after every step as dm_control does; either way the run stops with `PhysicsError`.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from collections.abc import Callable
 
 import mujoco
 import numpy as np
+from dm_control.rl.control import PhysicsError
 
 from arm_reach.agents import DDPG
 from arm_reach.config import Config, ConfigError
@@ -43,6 +45,9 @@ class _Arm:
         self.kinematic = physics.kinematic
         self.n_sub = learner.env._n_sub_steps
         self.euler = self.model.opt.integrator != int(mujoco.mjtIntegrator.mjINT_RK4)
+
+    def warnings(self) -> int:
+        return sum(w.number for w in self.data.warning)
 
     def step(self) -> None:
         """`ArmPhysics.step(n_sub)`: dm_control's legacy step, or the kinematic one."""
@@ -95,6 +100,7 @@ def drive_batched(runs: list[Requests], learners: list[Learner], agent: DDPG,
     steps = np.zeros(m, np.int64)
     running = np.zeros(m, bool)
     traces: list = [None] * m
+    warnings = np.zeros(m, np.int64)
     results: list = [None] * m
     noise = np.zeros((m, n_act))
     idx = np.zeros((m, batch_size), np.int64)
@@ -108,6 +114,7 @@ def drive_batched(runs: list[Requests], learners: list[Learner], agent: DDPG,
         target[i] = env.physics.target_position()
         size[i], sigma[i], to_main[i], traces[i] = ep.size, ep.sigma, ep.to_main, ep.trace
         steps[i] = 0
+        warnings[i] = arms[i].warnings()
         running[i] = True
         if ep.trace is not None:
             ep.trace.qpos.append(arms[i].qpos.copy())
@@ -166,6 +173,9 @@ def drive_batched(runs: list[Requests], learners: list[Learner], agent: DDPG,
         ended = reached | (steps[rows] >= env_cfg.max_steps)
         for j in np.flatnonzero(ended):
             i = rows[j]
+            if arms[i].warnings() > warnings[i]:
+                raise PhysicsError(f"member {i}: MuJoCo warned during the episode (an unstable "
+                                   "simulation); see the model's timestep and gains")
             running[i] = False
             send(i, (bool(reached[j]), int(steps[i])))
     return results
