@@ -99,6 +99,45 @@ def _plot_per_story(runs: dict, col: str, ylabel: str, title: str, path: Path,
     save_figure(fig, path)
 
 
+def _plot_reliability(runs: dict, path: Path, rng: np.random.Generator) -> None:
+    """Per story: the share of runs that solved it, and the fine-tune success of those that
+    did (each point says how many solved stories it averages)."""
+    import matplotlib.pyplot as plt
+
+    from arm_reach.plots import save_figure
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(6.4, 5.6), sharex=True)
+    for cond, rs in sorted(runs.items()):
+        solved = _column(rs, "solved")
+        rel = _column(rs, "reliability")
+        x = np.arange(1, solved.shape[1] + 1)
+        color = COLORS.get(cond)
+        top.plot(x, [_nanmean(solved[:, j]) for j in range(len(x))], marker="o", ms=3,
+                 color=color, label=cond)
+        mean = np.array([_nanmean(rel[:, j]) for j in range(len(x))])
+        ci = np.array([bootstrap_ci(rel[:, j], rng) for j in range(len(x))])
+        bottom.plot(x, mean, marker="o", ms=3, color=color, label=cond)
+        bottom.fill_between(x, ci[:, 0], ci[:, 1], color=color, alpha=0.2, lw=0)
+        if len(x) <= 12:
+            for xi, m, n in zip(x, mean, np.isfinite(rel).sum(0)):
+                if np.isfinite(m):
+                    bottom.annotate(f"{n}", (xi, m), textcoords="offset points", xytext=(4, 4),
+                                    fontsize=7, color=color)
+    top.set_ylabel("share of runs that\nsolved the story")
+    top.set_ylim(-0.05, 1.05)
+    top.set_title("Stories solved, and reliability of the solved ones")
+    bottom.set_ylabel("fine-tune success\n(solved stories)")
+    bottom.set_ylim(-0.05, 1.05)
+    bottom.set_xlabel("story" + ("  (numbers: solved stories averaged)" if
+                                 max(len(r["stories"]) for rs in runs.values() for r in rs) <= 12
+                                 else ""))
+    from matplotlib.ticker import MaxNLocator
+    bottom.xaxis.set_major_locator(MaxNLocator(integer=True))
+    for ax in (top, bottom):
+        ax.grid(alpha=0.3)
+    top.legend(frameon=False)
+    save_figure(fig, path)
+
+
 def _plot_target_size(runs: dict, story: int, path: Path) -> None:
     """Figure 4: the target size over the episodes of the run's `story`-th story (from 1),
     successes marked."""
@@ -190,9 +229,7 @@ def report(out: Path, figures: Path | None = None, story_for_fig4: int = 1,
                     "Figure 6: test-target success", figures / "figure6_test_success.png", rng)
     _plot_per_story(runs, "cum_steps", "cumulative learning steps",
                     "Figure 7: cumulative learning steps", figures / "figure7_cum_steps.png", rng)
-    _plot_per_story(runs, "reliability", "fine-tune success (solved stories)",
-                    "Reliability: success in the fine-tune episodes",
-                    figures / "figure8_reliability.png", rng)
+    _plot_reliability(runs, figures / "figure8_reliability.png", rng)
 
     lines = ["| condition | runs (done) | stories | cumulative learning steps at the last story "
              "| final train success | final test success | unsolved stories "
