@@ -1,0 +1,55 @@
+"""Where a comparison's episodes ran, and how often they reached the target there: per
+condition, the episodes and the success rate in bands of target radius, over all runs and
+stories (or one story), and the longest run of consecutive successes at S_min.
+
+    python bench/size_success.py runs/quick [--story 1] [--band 0.01]
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections import defaultdict
+from pathlib import Path
+
+from arm_reach.report import load_runs
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("out", type=Path, help="a comparison folder (CONDITION_seedN runs)")
+    p.add_argument("--story", type=int, help="only the runs' N-th story (from 1)")
+    p.add_argument("--band", type=float, default=0.01, help="band width in metres")
+    args = p.parse_args()
+    for cond, runs in sorted(load_runs(args.out).items()):
+        bands: dict[int, list[int]] = defaultdict(lambda: [0, 0])
+        streaks = []
+        for r in runs:
+            numbers = [row["story"] for row in r["stories"]]
+            if args.story is not None:
+                if len(numbers) < args.story:
+                    continue
+                numbers = [numbers[args.story - 1]]
+            s_min = min(float(e["target_size"]) for e in r["episodes"])
+            for number in numbers:
+                best = run = 0
+                for e in (e for e in r["episodes"] if e["story"] == number):
+                    size, ok = float(e["target_size"]), e["success"] == "1"
+                    band = bands[int(size / args.band + 1e-6)]
+                    band[0] += 1
+                    band[1] += ok
+                    at_min = size <= s_min + 1e-9 and e["phase"] != "fine_tune"
+                    run = run + 1 if (ok and at_min) else 0
+                    best = max(best, run)
+                streaks.append(best)
+        scope = f"story {args.story}" if args.story else "all stories"
+        print(f"{cond} ({len(runs)} runs, {scope}):")
+        for b in sorted(bands):
+            n, k = bands[b]
+            print(f"  radius {b * args.band:.3f}-{(b + 1) * args.band:.3f} m: {n:6d} episodes, "
+                  f"success {k / n:.2f}")
+        print(f"  longest run of successes at S_min before the fine-tune phase, per story: "
+              f"{sorted(streaks)}")
+
+
+if __name__ == "__main__":
+    main()
