@@ -28,6 +28,7 @@ def case(tmp_path):
 CASES = [  # (argv, exit code, what the message must name)
     (["train", "smoke", "--out", "{in}/a_file"], 2, "a_file exists and is a file"),
     (["train", "--resume", "{in}/damaged_run"], 2, "config.yaml: not valid YAML"),
+    (["train", "smoke", "--out", "{in}/damaged_run"], 2, "exists and is not empty"),
     (["train", "smoke", "--out", "{tmp}/run", "--set", "agent.device=cuda"], 2, "agent.device"),
     (["train", "smoke", "--out", "{tmp}/run", "--set", "env.arm=no_such_arm"], 2, "no_such_arm"),
     (["train", "smoke", "--out", "{tmp}/run", "--set", "agent.compile=yes"], 2,
@@ -124,3 +125,30 @@ def test_ctrl_c_stops_a_local_compare(tmp_path):
                                  tmp_path, lambda: any(out.glob("*/config.yaml")))
     assert code == 130 and took < 60, err  # its worker processes stop with it
     assert "Traceback" not in err and "the same compare command again resumes" in err
+
+
+def test_evaluating_a_shipped_agent_writes_to_the_current_folder(tmp_path, monkeypatch, capsys):
+    """Never into the package's own agents/ folder (site-packages, for an installed wheel)."""
+    import shutil
+
+    from arm_reach.config import load_config
+    from arm_reach.training import evaluate
+    from arm_reach.training.run import train
+    run = train(load_config("smoke", ["story.count=1", "story.max_episodes=2"]), tmp_path / "r")
+    shipped = tmp_path / "package" / "agents"
+    shipped.mkdir(parents=True)
+    shutil.copy(run / "agent.pt", shipped / "tiny.pt")
+    monkeypatch.setattr(evaluate, "data_dir", lambda name: shipped)
+    cwd = tmp_path / "cwd"
+    cwd.mkdir()
+    monkeypatch.chdir(cwd)
+    assert main(["evaluate", "tiny"]) == 0
+    assert (cwd / "tiny_evaluation.json").is_file()
+    assert sorted(p.name for p in shipped.iterdir()) == ["tiny.pt"]
+    assert "evaluating" in capsys.readouterr().err  # its progress, episodes finished
+
+
+def test_train_shows_progress_within_a_story(tmp_path, capsys):
+    assert main(["train", "smoke", "--out", str(tmp_path / "r"), "--set", "story.count=1"]) == 0
+    err = capsys.readouterr().err
+    assert "episode" in err and "0/1" in err  # a bar over the story's episodes, and the stories
