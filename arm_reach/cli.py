@@ -309,14 +309,14 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
     from arm_reach.config import ConfigError
-    from arm_reach.errors import NonFiniteLossError, RenderError, RunExistsError
+    from arm_reach.errors import NativeBuildError, NonFiniteLossError, RenderError, RunExistsError
     try:
         try:
             return args.func(args)
         except BaseException:
             _close_bars()  # an error's message starts on a line of its own
             raise
-    except RenderError as e:
+    except (RenderError, NativeBuildError) as e:
         print(f"arm-reach {args.command}: error: {e}", file=sys.stderr)
         return 4
     except (ConfigError, FileNotFoundError, RunExistsError, ValueError) as e:

@@ -118,6 +118,9 @@ def compare(todo: list[Member], out: Path, workers: int = 2, backend: str = "loc
     if backend == "ray":
         from arm_reach.distributed import cluster_address
         address = cluster_address(address)  # before anything is written
+    elif todo:
+        from arm_reach.agents.ddpg import check_update
+        check_update(todo[0].config.agent)  # a C build that cannot be made fails here
     out.mkdir(parents=True, exist_ok=True)
     t = time.perf_counter()
     todo = [m for m in todo if m.status(out) != "done"]

@@ -149,8 +149,14 @@ class AgentConfig:
     sigma_end: float = _f(0.05, "exploration noise half-width after sigma_episodes", lo=0)
     sigma_episodes: int = _f(300, "episodes of the run over which sigma falls linearly", lo=1)
     device: str = _f("cpu", "torch device: cpu or cuda")
-    compile: bool = _f(True, "compile the update with torch.compile (a one-off cost of "
-                       "seconds; several times faster); false runs it eagerly")
+    compile: bool = _f(True, "where the update runs in torch (see update): compile it with "
+                       "torch.compile (a one-off cost of seconds; several times faster); false "
+                       "runs it eagerly")
+    update: Literal["auto", "native", "torch"] = _f(
+        "auto", "native: the update in C (agents/native.c, built with the system C compiler on "
+        "first use), the CPU only; torch: in torch, compiled or eager (see compile); auto: "
+        "native on the CPU with one hidden layer, where it was measured faster, torch otherwise "
+        "(docs/PERFORMANCE.md)")
 
 
 @dataclass(frozen=True)
@@ -204,6 +210,9 @@ class Config:
             raise ConfigError(f"agent.batch_size: must be <= memory.capacity "
                               f"({self.memory.capacity}), got {self.agent.batch_size}")
         a = self.agent
+        if a.update == "native" and a.device != "cpu":
+            raise ConfigError(f"agent.update: native runs on the CPU only (agent.device is "
+                              f"{a.device!r}); use agent.update: torch")
         if a.device != "cpu" and not a.device.startswith("cuda"):
             raise ConfigError(f"agent.device: allowed are 'cpu', 'cuda' or 'cuda:N', "
                               f"got {a.device!r}")

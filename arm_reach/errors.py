@@ -11,3 +11,7 @@ class NonFiniteLossError(RuntimeError):
 
 class RenderError(RuntimeError):
     """No OpenGL context could be made: the message says which backend and what to install."""
+
+
+class NativeBuildError(RuntimeError):
+    """agent.update: native could not build its C update (no C compiler, or it failed)."""

@@ -5,7 +5,7 @@ M members are dealt into P lockstep groups, one process each (what `compare --lo
 --workers P` does), and the figure is their sum over the same timed interval.
 
     MUJOCO_GL=disable python bench/lockstep_speed.py [--members 12] [--processes 2]
-        [--hidden 400] [--ticks 2000] [--threads 1] [--compile true]
+        [--hidden 400] [--ticks 2000] [--threads 1] [--compile true] [--update auto]
 """
 
 from __future__ import annotations
@@ -37,13 +37,15 @@ def endless(ticks: int):
 
 
 def group_rate(members: int, hidden: list[int], ticks: int, compile_: bool, threads: int,
-               seed0: int = 0, barrier=None) -> tuple[int, float, float]:
+               seed0: int = 0, barrier=None, update: str = "auto"
+               ) -> tuple[int, float, float]:
     """(steps, start, end) of `members` members in lockstep in this process, timed after a
     warm-up (and after `barrier`, when several processes are timed together)."""
     torch.set_num_threads(threads)
     configs = [load_config("paper", [f"agent.hidden={hidden}", f"seed={s}",
                                      "memory.capacity=100000",
-                                     f"agent.compile={str(compile_).lower()}"])
+                                     f"agent.compile={str(compile_).lower()}",
+                                     f"agent.update={update}"])
                for s in range(seed0, seed0 + members)]
     agent, learners = build_lockstep(configs)
     for lr in learners:
@@ -57,16 +59,16 @@ def group_rate(members: int, hidden: list[int], ticks: int, compile_: bool, thre
 
 
 def rate(members: int, processes: int, hidden: list[int], ticks: int, compile_: bool,
-         threads: int) -> float:
+         threads: int, update: str) -> float:
     if processes == 1:
-        steps, t0, t1 = group_rate(members, hidden, ticks, compile_, threads)
+        steps, t0, t1 = group_rate(members, hidden, ticks, compile_, threads, 0, None, update)
         return steps / (t1 - t0)
     sizes = [len(range(i, members, processes)) for i in range(processes)]
     ctx = mp.get_context("spawn")
     with ctx.Manager() as manager, ctx.Pool(processes) as pool:
         barrier = manager.Barrier(processes)
         jobs = [pool.apply_async(group_rate, (n, hidden, ticks, compile_, threads, 100 * i,
-                                              barrier)) for i, n in enumerate(sizes)]
+                                              barrier, update)) for i, n in enumerate(sizes)]
         results = [j.get() for j in jobs]
     return (sum(r[0] for r in results) / (max(r[2] for r in results) -
                                           min(r[1] for r in results)))
@@ -81,14 +83,17 @@ def main() -> None:
     p.add_argument("--threads", type=int, default=1, help="torch threads per process")
     p.add_argument("--compile", choices=["true", "false"], default="true",
                    help="agent.compile (default true, the default of the config)")
+    p.add_argument("--update", choices=["auto", "torch", "native"], default="auto",
+                   help="agent.update (default auto, the default of the config)")
     args = p.parse_args()
     hidden = [int(x) for x in args.hidden.split(",")]
     compile_ = args.compile == "true"
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, torch {torch.__version__}, "
           f"{args.threads} torch thread(s) per process, hidden {hidden}, batch 64, "
-          f"compile {args.compile}")
-    one = rate(1, 1, hidden, args.ticks, compile_, args.threads)
-    many = rate(args.members, args.processes, hidden, args.ticks, compile_, args.threads)
+          f"compile {args.compile}, update {args.update}")
+    one = rate(1, 1, hidden, args.ticks, compile_, args.threads, args.update)
+    many = rate(args.members, args.processes, hidden, args.ticks, compile_, args.threads,
+                args.update)
     print(f"1 member{'':20}: {one:8.0f} learning steps/s")
     print(f"{args.members} members, {args.processes} process(es): {many:8.0f} learning steps/s "
           f"together ({many / one:.1f}x one member)")

@@ -18,7 +18,8 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
 
-def arm_reach_rate(hidden: list[int], steps: int, compile_: bool, engine: str) -> float:
+def arm_reach_rate(hidden: list[int], steps: int, compile_: bool, engine: str,
+                   update: str = "auto") -> float:
     """One run's story loop on `engine` (batched: the default; reference: dm_control's step)."""
     from lockstep_speed import endless
 
@@ -28,7 +29,8 @@ def arm_reach_rate(hidden: list[int], steps: int, compile_: bool, engine: str) -
     from arm_reach.training.stories import drive
     learner = build_learner(load_config("paper", [f"agent.hidden={hidden}",
                                                   "memory.capacity=100000",
-                                                  f"agent.compile={str(compile_).lower()}"]))
+                                                  f"agent.compile={str(compile_).lower()}",
+                                                  f"agent.update={update}"]))
     learner.env.task.target_position = np.array([5.0, 0.0, 0.0])  # full 800-step episodes
 
     def run(n: int) -> int:
@@ -64,18 +66,20 @@ def main() -> None:
     torch.set_num_threads(1)
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, torch {torch.__version__}, "
           f"1 torch thread, batch 64, one update per step, {args.steps} timed steps")
-    print("arm-reach: the defaults (batched engine, agent.compile=true); the reference engine "
-          "(dm_control's step), compiled; the batched engine eagerly (compile=false)")
-    print(f"{'hidden':<12} {'arm-reach':>10} {'reference':>10} {'eager':>7} {'SB3 DDPG':>9} "
-          f"{'ratio':>6}   (learning steps/s; ratio: arm-reach / SB3)")
+    print("arm-reach: the defaults (batched engine, agent.update=auto: native for one hidden "
+          "layer, torch compiled otherwise); the reference engine (dm_control's step) with the "
+          "defaults; the batched engine with the torch update, compiled and eager")
+    print(f"{'hidden':<12} {'arm-reach':>10} {'reference':>10} {'torch':>7} {'eager':>7} "
+          f"{'SB3 DDPG':>9} {'ratio':>6}   (learning steps/s; ratio: arm-reach / SB3)")
     for h in args.hidden or ["400", "400,400"]:
         hidden = [int(x) for x in h.split(",")]
         ours = arm_reach_rate(hidden, args.steps, True, "batched")
         ref = arm_reach_rate(hidden, args.steps, True, "reference")
-        eager = arm_reach_rate(hidden, args.steps, False, "batched")
+        compiled = arm_reach_rate(hidden, args.steps, True, "batched", "torch")
+        eager = arm_reach_rate(hidden, args.steps, False, "batched", "torch")
         theirs = sb3_rate(hidden, args.steps)
-        print(f"{str(hidden):<12} {ours:>10.0f} {ref:>10.0f} {eager:>7.0f} {theirs:>9.0f} "
-              f"{ours / theirs:>6.2f}")
+        print(f"{str(hidden):<12} {ours:>10.0f} {ref:>10.0f} {compiled:>7.0f} {eager:>7.0f} "
+              f"{theirs:>9.0f} {ours / theirs:>6.2f}")
 
 
 if __name__ == "__main__":

@@ -63,14 +63,16 @@ def main() -> None:
     b = Batch(rng.random((64, 7), dtype=np.float32), rng.uniform(-1, 1, (64, 2)).astype(
         np.float32), rng.random(64, dtype=np.float32), rng.random((64, 7), dtype=np.float32),
         np.zeros(64, np.float32))
-    agent = DDPG(7, 2, AgentConfig(hidden=tuple(hidden)))
-    for _ in range(50):
-        agent.update(b)
-    n, t = 0, time.perf_counter()
-    while time.perf_counter() - t < 2.0:
-        agent.update(b)
-        n += 1
-    print(f"measured update: {(time.perf_counter() - t) / n * 1e6:.0f} us")
+    for update in ("torch", "native"):
+        agent = DDPG(7, 2, AgentConfig(hidden=tuple(hidden), update=update))
+        for _ in range(50):
+            agent.update(b)
+        n, t = 0, time.perf_counter()
+        while time.perf_counter() - t < 2.0:
+            agent.update(b)
+            n += 1
+        print(f"measured update, agent.update={update}: "
+              f"{(time.perf_counter() - t) / n * 1e6:.0f} us")
 
 
 if __name__ == "__main__":

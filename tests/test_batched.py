@@ -23,6 +23,7 @@ def without_wall(rows):
      "recording.every=2"],
     ["env.arm=arm_6dof", "story.count=1", "story.max_episodes=4"],
     ["env.joints=kinematic", "story.end_rule=cumulative", "story.max_steps=600"],
+    ["agent.update=native", "env.arm=arm_6dof", "story.count=1", "story.max_episodes=4"],
 ])
 def test_batched_and_reference_runs_are_identical(tmp_path, overrides):
     config = load_config("smoke", overrides)

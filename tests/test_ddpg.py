@@ -7,7 +7,7 @@ from arm_reach.agents.ddpg import save_agent
 from arm_reach.config import AgentConfig, Config
 from arm_reach.memory import Batch
 
-CFG = AgentConfig(hidden=(16,), batch_size=4, compile=False)
+CFG = AgentConfig(hidden=(16,), batch_size=4, compile=False, update="torch")  # `learn` itself
 
 
 def batch(rng, n=8, obs=7, act=2, lead=()):
@@ -54,7 +54,7 @@ def test_actions_are_bounded_and_shaped():
 def test_update_matches_an_autograd_reference():
     """One update equals DDPG written with torch.nn + autograd, on the same weights."""
     rng = np.random.default_rng(0)
-    agent = DDPG(7, 2, AgentConfig(hidden=(16,), tau=0.1, compile=False), seed=1)
+    agent = DDPG(7, 2, AgentConfig(hidden=(16,), tau=0.1, compile=False, update="torch"), seed=1)
     b = batch(rng)
 
     def module(net, tanh):
@@ -106,7 +106,8 @@ def test_compiled_update_matches_the_eager_one():
     """agent.compile=true (the default) runs the same arithmetic, masks included."""
     rng = np.random.default_rng(5)
     eager = DDPG(7, 2, CFG, seed=[0, 1, 2])
-    compiled = DDPG(7, 2, AgentConfig(hidden=(16,), batch_size=4, compile=True), seed=[0, 1, 2])
+    compiled = DDPG(7, 2, AgentConfig(hidden=(16,), batch_size=4, compile=True,
+                                           update="torch"), seed=[0, 1, 2])
     for mask in (None, np.array([True, False, True]), None):
         b = batch(rng, lead=(3,))
         c_e, a_e = eager.update(b, mask)

@@ -107,19 +107,22 @@ def test_train_end_to_end_writes_the_run_directory(tmp_path, capsys):
     assert json.loads((out / "agent_evaluation.json").read_text())["train_success"] >= 0
 
 
-def test_same_seed_same_run(tmp_path):
-    a, b = train(SMOKE, tmp_path / "a"), train(SMOKE, tmp_path / "b")
+@pytest.mark.parametrize("update", ["torch", "native"])
+def test_same_seed_same_run(tmp_path, update):
+    config = load_config("smoke", [f"agent.update={update}"])
+    a, b = train(config, tmp_path / "a"), train(config, tmp_path / "b")
     assert without_wall(read_csv(a / "stories.csv")) == without_wall(read_csv(b / "stories.csv"))
     assert (a / "episodes.csv").read_text() == (b / "episodes.csv").read_text()
     wa = torch.load(a / "agent.pt", weights_only=False)["agent"]["actor"]
     wb = torch.load(b / "agent.pt", weights_only=False)["agent"]["actor"]
     assert all(torch.equal(x, y) for x, y in zip(wa, wb))
-    c = train(load_config("smoke", ["seed=1"]), tmp_path / "c")
+    c = train(load_config("smoke", ["seed=1", f"agent.update={update}"]), tmp_path / "c")
     assert (a / "episodes.csv").read_text() != (c / "episodes.csv").read_text()
 
 
-def test_resume_after_sigkill_gives_the_same_run(tmp_path):
-    overrides = ["story.count=4"]
+@pytest.mark.parametrize("update", ["torch", "native"])
+def test_resume_after_sigkill_gives_the_same_run(tmp_path, update):
+    overrides = ["story.count=4", f"agent.update={update}"]
     ref = train(load_config("smoke", overrides), tmp_path / "ref")
     run = tmp_path / "killed"
     env = {**os.environ, "MUJOCO_GL": "disable"}
@@ -293,3 +296,14 @@ def test_the_shipped_agent_is_found_by_name(tmp_path, capsys):
     assert config.env.arm == "arm_2dof" and agent.act(np.zeros(7)).shape == (2,)
     with pytest.raises(FileNotFoundError, match="shipped agents are"):
         resolve_agent("no_such_agent")
+
+
+def test_a_run_written_before_agent_update_existed_resumes_in_torch(tmp_path):
+    """Runs written before the key existed all ran the torch update; they still do, so that
+    resuming one is exact (and a config that asks otherwise is refused)."""
+    from arm_reach.training.run import load_run_config
+    run = train(load_config("smoke", ["story.count=1", "agent.update=torch"]), tmp_path / "old")
+    text = (run / "config.yaml").read_text()
+    assert "update: torch" in text
+    (run / "config.yaml").write_text(text.replace("  update: torch\n", ""))
+    assert load_run_config(run).agent.update == "torch"

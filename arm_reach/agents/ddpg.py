@@ -14,8 +14,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from arm_reach.agents import losses
+from arm_reach.agents import losses, native
 from arm_reach.agents.adam import AdamState, adam_step
+from arm_reach.agents.native import NativeUpdate
 from arm_reach.agents.networks import MLP, backward, forward, init_mlp
 from arm_reach.config import AgentConfig, Config, from_dict, to_dict
 from arm_reach.errors import NonFiniteLossError
@@ -77,6 +78,19 @@ def learn(actor: MLP, critic: MLP, actor_target: MLP, critic_target: MLP,
     return losses.critic_loss(q.squeeze(-1), y), losses.actor_loss(q_pi.squeeze(-1))
 
 
+def uses_native(config: AgentConfig) -> bool:
+    """Whether the update runs in C (agent.update, with auto resolved)."""
+    if config.update == "auto":
+        return torch.device(config.device).type == "cpu" and len(config.hidden) == 1
+    return config.update == "native"
+
+
+def check_update(config: AgentConfig) -> None:
+    """Fail now, before any work, if the update needs a C build that cannot be made."""
+    if uses_native(config):
+        native.library()
+
+
 class DDPG:
     """DDPG for `len(seeds)` members (one seed each: a member is initialised exactly as a
     one-member agent with that seed)."""
@@ -104,6 +118,10 @@ class DDPG:
         # (cpp_wrapper: the compiled program's own calls are made from C++, not Python)
         self._learn = torch.compile(learn, fullgraph=True, dynamic=False,
                                     options={"cpp_wrapper": True}) if config.compile else learn
+        # the same update in C, on these very tensors (agents/native.py)
+        self._native = (NativeUpdate(self.actor, self.critic, self.actor_target,
+                                     self.critic_target, self.actor_opt, self.critic_opt, config)
+                        if uses_native(config) else None)
 
     def _tensor(self, x: np.ndarray, ndim: int) -> torch.Tensor:
         """A batch array on the device, with the member axis first (added when M = 1)."""
@@ -123,6 +141,14 @@ class DDPG:
         """One critic and one actor Adam step per member (only those where `mask` is true: the
         others' weights, optimiser state and targets stay as they were), then the soft target
         update. Returns the per-member critic and actor losses."""
+        if self._native is not None:
+            c_loss, a_loss = self._native(batch.obs, batch.action, batch.reward, batch.next_obs,
+                                          batch.terminal, mask)
+            checked = c_loss + a_loss if mask is None else (c_loss + a_loss)[np.asarray(mask)]
+            if not np.isfinite(checked).all():
+                raise NonFiniteLossError(f"non-finite loss (critic {c_loss.tolist()}, "
+                                         f"actor {a_loss.tolist()})")
+            return c_loss, a_loss
         obs, action, next_obs = (self._tensor(x, 2) for x in (batch.obs, batch.action,
                                                               batch.next_obs))
         reward, terminal = (self._tensor(x, 1) for x in (batch.reward, batch.terminal))

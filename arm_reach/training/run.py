@@ -28,7 +28,7 @@ import torch
 import yaml
 
 from arm_reach.agents import DDPG
-from arm_reach.agents.ddpg import MemberView, save_agent
+from arm_reach.agents.ddpg import MemberView, check_update, save_agent
 from arm_reach.config import Config, ConfigError, dump_config, from_dict, read_yaml
 from arm_reach.env import make_env, target_layout
 from arm_reach.errors import RunExistsError
@@ -120,6 +120,10 @@ def load_run_config(run_dir: Path) -> Config:
                           "is damaged") from None
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: the top level must be a mapping; the run's config is damaged")
+    agent = data.get("agent")
+    if isinstance(agent, dict) and "update" not in agent:
+        # written before agent.update existed, when every update ran in torch: it still does
+        data = {**data, "agent": {**agent, "update": "torch"}}
     return from_dict(data)
 
 
@@ -139,6 +143,7 @@ def train(config: Config, run_dir: Path, resume: bool = False,
     if engine not in ENGINES:
         raise ValueError(f"engine: allowed are {list(ENGINES)}, got {engine!r}")
     torch.set_num_threads(config.torch_threads)
+    check_update(config.agent)
     learner = build_learner(config)
     run = run_member(learner, run_dir, resume, on_episode, on_story)
     if engine == "reference":

@@ -1,0 +1,110 @@
+"""agent.update: native (agents/native.c) against the torch update it reimplements."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from arm_reach.agents import DDPG
+from arm_reach.agents import native as native_mod
+from arm_reach.agents.ddpg import uses_native
+from arm_reach.config import AgentConfig, ConfigError, load_config
+from arm_reach.errors import NativeBuildError
+from arm_reach.memory import Batch
+
+
+def _batch(rng, m, d, a, b=64):
+    return Batch(rng.normal(size=(m, b, d)).astype(np.float32),
+                 rng.uniform(-1, 1, (m, b, a)).astype(np.float32),
+                 rng.choice([-0.001, 10.0], (m, b), p=[0.8, 0.2]).astype(np.float32),
+                 rng.normal(size=(m, b, d)).astype(np.float32),
+                 rng.choice([0.0, 1.0], (m, b), p=[0.8, 0.2]).astype(np.float32))
+
+
+def _tensors(agent):
+    return [t for name in ("actor", "critic", "actor_target", "critic_target")
+            for t in getattr(agent, name).params()] + [
+        t for opt in (agent.actor_opt, agent.critic_opt)
+        for t in (*opt.exp_avg, *opt.exp_avg_sq, opt.steps)]
+
+
+@pytest.mark.parametrize("obs_dim, action_dim, hidden", [(8, 2, (40,)), (15, 6, (24, 20))])
+def test_one_update_matches_the_torch_update(obs_dim, action_dim, hidden):
+    """From the same state, one native update lands where the eager torch update does, step
+    after step (each time from the reference's state, so that rounding does not compound), for
+    every member, with members masked out on some steps."""
+    seeds = [0, 1, 2]
+    ref = DDPG(obs_dim, action_dim, AgentConfig(hidden=hidden, compile=False, update="torch"),
+               seed=seeds)
+    nat = DDPG(obs_dim, action_dim, AgentConfig(hidden=hidden, update="native"), seed=seeds)
+    rng = np.random.default_rng(0)
+    for step in range(12):
+        nat.load_state_dict(ref.state_dict())
+        batch = _batch(rng, len(seeds), obs_dim, action_dim)
+        mask = None if step % 3 else np.array([True, False, True])
+        c_ref, a_ref = ref.update(batch, mask)
+        c_nat, a_nat = nat.update(batch, mask)
+        on = np.ones(3, bool) if mask is None else mask
+        np.testing.assert_allclose(c_nat[on], c_ref[on], rtol=1e-4, atol=1e-6)
+        np.testing.assert_allclose(a_nat[on], a_ref[on], rtol=1e-4, atol=1e-6)
+        assert (c_nat[~on] == 0).all() and (a_nat[~on] == 0).all()
+        for r, n in zip(_tensors(ref), _tensors(nat)):
+            diff = (r - n).abs()
+            # Adam's step is about lr * sign(g) where g is near 0, so an element whose gradient
+            # is rounding noise may move by up to 2 lr; every other element agrees closely
+            assert float(diff.max()) <= 2.5e-4 + 1e-5 * float(r.abs().max())
+            assert float((diff > 1e-6 + 1e-4 * r.abs()).float().mean()) < 0.01
+
+
+def test_a_masked_member_is_left_exactly_as_it_was():
+    agent = DDPG(8, 2, AgentConfig(hidden=(32,), update="native"), seed=[0, 1])
+    before = [t.clone() for t in _tensors(agent)]
+    agent.update(_batch(np.random.default_rng(1), 2, 8, 2), np.array([True, False]))
+    after = _tensors(agent)
+    assert all(torch.equal(b[1], a[1]) for b, a in zip(before, after))
+    assert not torch.equal(before[0][0], after[0][0])
+
+
+def test_one_member_batches_without_a_member_axis():
+    agent = DDPG(8, 2, AgentConfig(hidden=(16,), update="native"), seed=3)
+    b = _batch(np.random.default_rng(2), 1, 8, 2)
+    c, a = agent.update(Batch(*(x[0] for x in b[:5])))
+    assert c.shape == (1,) and np.isfinite(c).all() and np.isfinite(a).all()
+
+
+def test_no_compiler_is_one_clear_error(monkeypatch, tmp_path):
+    monkeypatch.setattr(native_mod, "_lib", None)
+    monkeypatch.setenv("ARM_REACH_CACHE", str(tmp_path))
+    monkeypatch.setenv("CC", "/bin/false")
+    agent = DDPG(8, 2, AgentConfig(hidden=(16,), update="native"))  # nothing built yet
+    agent.act(np.zeros(8))  # acting (evaluation, videos) needs no compiler
+    with pytest.raises(NativeBuildError, match="agent.update: native"):
+        agent.update(Batch(*(x[0] for x in _batch(np.random.default_rng(0), 1, 8, 2)[:5])))
+
+
+def test_train_without_a_compiler_fails_before_any_work(monkeypatch, tmp_path, capsys):
+    from arm_reach.cli import main
+    monkeypatch.setattr(native_mod, "_lib", None)
+    monkeypatch.setenv("ARM_REACH_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setenv("CC", "/bin/false")
+    assert main(["train", "smoke", "--out", str(tmp_path / "run")]) == 4
+    assert "agent.update" in capsys.readouterr().err
+    assert not (tmp_path / "run").exists()
+    assert main(["compare", "smoke", "--seeds", "1", "--out", str(tmp_path / "cmp")]) == 4
+    assert not (tmp_path / "cmp").exists()
+
+
+def test_auto_is_native_on_the_cpu_with_one_hidden_layer():
+    assert uses_native(AgentConfig(hidden=(400,)))
+    assert not uses_native(AgentConfig(hidden=(400, 400)))
+    assert not uses_native(AgentConfig(hidden=(400,), device="cuda"))
+    assert uses_native(AgentConfig(hidden=(400, 400), update="native"))
+    assert not uses_native(AgentConfig(hidden=(400,), update="torch"))
+
+
+def test_native_is_for_the_cpu_only():
+    with pytest.raises(ConfigError, match="agent.update"):
+        load_config("smoke", ["agent.update=native", "agent.device=cuda"])
+    with pytest.raises(ConfigError, match="agent.update"):
+        load_config("smoke", ["agent.update=fortran"])
