@@ -52,10 +52,12 @@ class MemoryBank:
         self.pos[rows] = (p + 1) % self.capacity
         self.size[rows] = np.minimum(self.size[rows] + 1, self.capacity)
 
-    def gather(self, idx: np.ndarray) -> Batch:
-        """Slots `idx` (members, B) of every member: a (members, B, ...) batch."""
+    def gather(self, idx: np.ndarray, distance: bool = True) -> Batch:
+        """Slots `idx` (members, B) of every member: a (members, B, ...) batch (without the
+        distances unless `distance`: only relabelling reads them)."""
         m = np.arange(self.members)[:, None]
-        return Batch(*(getattr(self, f)[m, idx] for f in FIELDS))
+        fields = FIELDS if distance else FIELDS[:-1]
+        return Batch(*(getattr(self, f)[m, idx] for f in fields))
 
     def member(self, i: int) -> ReplayMemory:
         return ReplayMemory(self.capacity, self.obs.shape[2], self.action.shape[2], self, i)

@@ -93,3 +93,7 @@ def test_bank_rows_are_independent_memories():
     assert bank.size.tolist() == [1, 1, 1] and bank.reward[1, 0] == 5.0
     batch = bank.gather(np.zeros((3, 2), np.int64))
     assert batch.obs.shape == (3, 2, 3) and batch.reward[:, 0].tolist() == [1.0, 5.0, 2.0]
+    assert batch.distance[:, 0].tolist() == [0.1, 0.0, 0.2]
+    lean = bank.gather(np.zeros((3, 2), np.int64), distance=False)  # what relabelling alone reads
+    assert lean.distance is None
+    assert all(np.array_equal(x, y) for x, y in zip(lean[:5], batch[:5]))

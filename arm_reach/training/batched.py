@@ -164,7 +164,7 @@ def drive_batched(runs: list[Requests], learners: list[Learner], agent: DDPG,
         if learning.any():
             for i in np.flatnonzero(learning):
                 idx[i] = learners[i].local.sample_indices(batch_size, learners[i].sample_rng)
-            batch = local.gather(idx)
+            batch = local.gather(idx, distance=cfg.memory.relabel_size)
             if cfg.memory.relabel_size:
                 batch = relabel(batch, size[:, None], env_cfg.success_reward,
                                 env_cfg.step_penalty)
