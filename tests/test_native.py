@@ -73,10 +73,14 @@ def test_one_member_batches_without_a_member_axis():
     assert c.shape == (1,) and np.isfinite(c).all() and np.isfinite(a).all()
 
 
-def test_no_compiler_is_one_clear_error(monkeypatch, tmp_path):
+@pytest.mark.parametrize("cc, cache", [("/bin/false", "cache"), ("/no/such/cc", "cache"),
+                                       (None, "a_file")])
+def test_no_compiler_is_one_clear_error(monkeypatch, tmp_path, cc, cache):
     monkeypatch.setattr(native_mod, "_lib", None)
-    monkeypatch.setenv("ARM_REACH_CACHE", str(tmp_path))
-    monkeypatch.setenv("CC", "/bin/false")
+    (tmp_path / "a_file").write_text("")
+    monkeypatch.setenv("ARM_REACH_CACHE", str(tmp_path / cache / "arm-reach"))
+    if cc:
+        monkeypatch.setenv("CC", cc)
     agent = DDPG(8, 2, AgentConfig(hidden=(16,), update="native"))  # nothing built yet
     agent.act(np.zeros(8))  # acting (evaluation, videos) needs no compiler
     with pytest.raises(NativeBuildError, match="agent.update: native"):

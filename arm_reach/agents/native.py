@@ -58,8 +58,13 @@ def library() -> ctypes.CDLL:
     cache = Path(os.environ.get("ARM_REACH_CACHE", Path.home() / ".cache" / "arm-reach"))
     so = cache / f"native-{key}.so"
     if not so.is_file():
-        cache.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=cache, suffix=".so")
+        try:
+            cache.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(dir=cache, suffix=".so")
+        except OSError as e:
+            raise NativeBuildError(f"agent.update: native: cannot write its build to {cache} "
+                                   f"({e.strerror}); set ARM_REACH_CACHE to a writable folder"
+                                   ) from None
         os.close(fd)
         try:
             out = subprocess.run([cc, *FLAGS, str(SOURCE), "-o", tmp, "-lm"],
@@ -68,6 +73,9 @@ def library() -> ctypes.CDLL:
                 raise NativeBuildError(f"agent.update: native: {cc} failed to build {SOURCE.name}:"
                                        f"\n{out.stderr.strip()}")
             os.replace(tmp, so)
+        except OSError as e:  # the compiler named by CC does not exist
+            raise NativeBuildError(f"agent.update: native: cannot run {cc} ({e.strerror}); "
+                                   "use agent.update: torch without a C compiler") from None
         finally:
             if os.path.exists(tmp):
                 os.unlink(tmp)
