@@ -15,7 +15,7 @@
  * extensions so that -march=native picks the SIMD width (docs/PERFORMANCE.md).
  */
 #include <math.h>
-#include <stdlib.h>
+#include <stddef.h>
 #include <string.h>
 
 #define MAXL 8
@@ -183,8 +183,7 @@ static inline float dot(int n, const float *restrict a, const float *restrict b)
     return t;
 }
 
-/* column j of the (B x ?) row-major m, rows r..r+3, as four dot products with w: the dots
- * m[r + i, :] . w */
+/* out[r * ostride] = m[r, :] . w for the B rows of m (row stride mrow), four rows at a time */
 static void dots_rows(int B, int n, const float *m, int mrow, const float *w, float *out,
                       int ostride) {
     int r = 0;
