@@ -172,7 +172,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     if args.workers < 1:
         raise ValueError(f"--workers: must be >= 1, got {args.workers}")
     todo = members(args.config, args.seeds, [c.strip() for c in args.conditions.split(",")],
-                   args.set or [])
+                   args.set or [], args.first_seed)
     out = Path(args.out)
     names = [m.name for m in todo]
     done0 = sum(m.status(out) == "done" for m in todo) if out.is_dir() else 0
@@ -240,7 +240,11 @@ def build_parser() -> argparse.ArgumentParser:
                        "in OUT/CONDITION_seedN; a rerun skips finished runs and resumes killed "
                        "ones. Ends with `arm-reach report OUT`.")
     c.add_argument("config", help="YAML config or packaged name, e.g. quick")
-    c.add_argument("--seeds", type=int, default=3, help="seeds 0..N-1 per condition (default 3)")
+    c.add_argument("--seeds", type=int, default=3,
+                   help="seeds per condition (default 3): FIRST..FIRST+N-1")
+    c.add_argument("--first-seed", type=int, default=0, metavar="FIRST",
+                   help="the first seed (default 0); e.g. --seeds 6 --first-seed 6 for seeds "
+                        "6..11, to replicate a result on new seeds")
     c.add_argument("--conditions", default="baseline,simplification",
                    help="comma-separated (default: baseline,simplification)")
     c.add_argument("--workers", type=int, default=2,

@@ -34,17 +34,20 @@ class Member:
 
 
 def members(config_source: str | Path, seeds: int, conditions: list[str],
-            overrides: list[str] = ()) -> list[Member]:
-    """One member per condition and seed 0..seeds-1; configs are checked before any work."""
+            overrides: list[str] = (), first_seed: int = 0) -> list[Member]:
+    """One member per condition and seed first_seed..first_seed+seeds-1; configs are checked
+    before any work."""
     bad = [c for c in conditions if c not in CONDITIONS]
     if bad or not conditions:
         raise ValueError(f"--conditions: allowed are {list(CONDITIONS)}, got {conditions}")
     if seeds < 1:
         raise ValueError(f"--seeds: must be >= 1, got {seeds}")
+    if first_seed < 0:
+        raise ValueError(f"--first-seed: must be >= 0, got {first_seed}")
     return [Member(f"{c}_seed{s}", load_config(config_source, [*overrides,
                                                                f"curriculum.condition={c}",
                                                                f"seed={s}"]))
-            for c in conditions for s in range(seeds)]
+            for c in conditions for s in range(first_seed, first_seed + seeds)]
 
 
 def run_member(member: Member, out: Path) -> str:

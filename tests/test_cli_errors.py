@@ -39,6 +39,7 @@ CASES = [  # (argv, exit code, what the message must name)
     (["evaluate", "{tmp}/no_such_run"], 2, "no_such_run"),
     (["compare", "smoke", "--workers", "0", "--out", "{tmp}/cmp"], 2, "--workers"),
     (["compare", "smoke", "--seeds", "0", "--out", "{tmp}/cmp"], 2, "--seeds"),
+    (["compare", "smoke", "--first-seed", "-1", "--out", "{tmp}/cmp"], 2, "--first-seed"),
     (["compare", "smoke", "--conditions", "easy", "--out", "{tmp}/cmp"], 2, "--conditions"),
     (["compare", "smoke", "--backend", "ray", "--address", "127.0.0.1:1", "--out", "{tmp}/cmp"],
      2, "--address 127.0.0.1:1: no Ray cluster answers there"),

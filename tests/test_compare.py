@@ -125,3 +125,11 @@ def test_lockstep_members_write_the_runs_that_train_writes(tmp_path, workers):
         assert strip(read_csv(out / m.name / "stories.csv")) == strip(
             read_csv(ref / "stories.csv")), m.name
         assert (out / m.name / "episodes.csv").read_text() == (ref / "episodes.csv").read_text()
+
+
+def test_first_seed_names_and_seeds_the_members():
+    todo = members("smoke", 2, ["baseline", "simplification"], [], first_seed=6)
+    assert [m.name for m in todo] == ["baseline_seed6", "baseline_seed7",
+                                      "simplification_seed6", "simplification_seed7"]
+    assert [m.config.seed for m in todo] == [6, 7, 6, 7]
+    assert members("smoke", 1, ["baseline"])[0].config.seed == 0
