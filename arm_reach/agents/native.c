@@ -368,6 +368,14 @@ static int widest(int L, const int *asz, const int *csz) {
     return w;
 }
 
+/* the critic's input: rows [s, a] of B states (D wide) and actions (A wide) */
+static void concat(int B, int D, int A, const float *s, const float *a, float *out) {
+    for (int i = 0; i < B; i++) {
+        memcpy(out + (size_t)i * (D + A), s + (size_t)i * D, sizeof(float) * D);
+        memcpy(out + (size_t)i * (D + A) + D, a + (size_t)i * A, sizeof(float) * A);
+    }
+}
+
 /* floats of workspace that `arm_reach_ddpg_update` needs for batch size B */
 size_t arm_reach_ddpg_workspace(int B, int L, const int *asz, const int *csz) {
     size_t acts = 0, wmax = widest(L, asz, csz);
@@ -414,16 +422,10 @@ int arm_reach_ddpg_update(int M, int B, int L, const int *asz, const int *csz, f
         /* critic: y = r + gamma (1 - terminal) Q'(s', mu'(s')) */
         memcpy(ac[0], no, sizeof(float) * B * D);
         forward(B, L, asz, &at, ac, 1, wt);
-        for (int i = 0; i < B; i++) {
-            memcpy(cc[0] + (size_t)i * C, no + (size_t)i * D, sizeof(float) * D);
-            memcpy(cc[0] + (size_t)i * C + D, ac[L] + (size_t)i * A, sizeof(float) * A);
-        }
+        concat(B, D, A, no, ac[L], cc[0]);
         forward(B, L, csz, &ct, cc, 0, wt);
         for (int i = 0; i < B; i++) y[i] = r[i] + gamma * (1.0f - te[i]) * cc[L][i];
-        for (int i = 0; i < B; i++) {
-            memcpy(cc[0] + (size_t)i * C, o + (size_t)i * D, sizeof(float) * D);
-            memcpy(cc[0] + (size_t)i * C + D, u + (size_t)i * A, sizeof(float) * A);
-        }
+        concat(B, D, A, o, u, cc[0]);
         forward(B, L, csz, &c, cc, 0, wt);
         float sq = 0.0f;
         for (int i = 0; i < B; i++) {
@@ -438,10 +440,7 @@ int arm_reach_ddpg_update(int M, int B, int L, const int *asz, const int *csz, f
         /* actor: ascend Q(s, mu(s)) through the updated critic */
         memcpy(ac[0], o, sizeof(float) * B * D);
         forward(B, L, asz, &a, ac, 1, wt);
-        for (int i = 0; i < B; i++) {
-            memcpy(cc[0] + (size_t)i * C, o + (size_t)i * D, sizeof(float) * D);
-            memcpy(cc[0] + (size_t)i * C + D, ac[L] + (size_t)i * A, sizeof(float) * A);
-        }
+        concat(B, D, A, o, ac[L], cc[0]);
         forward(B, L, csz, &c, cc, 0, wt);
         float qs = 0.0f;
         for (int i = 0; i < B; i++) {
