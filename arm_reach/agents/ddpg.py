@@ -16,7 +16,6 @@ import torch
 
 from arm_reach.agents import losses, native
 from arm_reach.agents.adam import AdamState, adam_step
-from arm_reach.agents.native import NativeUpdate
 from arm_reach.agents.networks import MLP, backward, forward, init_mlp
 from arm_reach.config import AgentConfig, Config, from_dict, to_dict
 from arm_reach.errors import NonFiniteLossError
@@ -119,8 +118,9 @@ class DDPG:
         self._learn = torch.compile(learn, fullgraph=True, dynamic=False,
                                     options={"cpp_wrapper": True}) if config.compile else learn
         # the same update in C, on these very tensors (agents/native.py)
-        self._native = (NativeUpdate(self.actor, self.critic, self.actor_target,
-                                     self.critic_target, self.actor_opt, self.critic_opt, config)
+        self._native = (native.NativeUpdate(self.actor, self.critic, self.actor_target,
+                                            self.critic_target, self.actor_opt,
+                                            self.critic_opt, config)
                         if uses_native(config) else None)
 
     def _tensor(self, x: np.ndarray, ndim: int) -> torch.Tensor:

@@ -137,7 +137,7 @@ class NativeUpdate:
         b = obs.shape[1]
         if any(x.shape[1] != b for x in (action, reward, next_obs, terminal)):
             raise ValueError("batch arrays differ in batch size")
-        on = None if mask is None else _f32(np.asarray(mask, np.float32).reshape(m))
+        on = None if mask is None else _f32(mask).reshape(m)
         if self._fn is None:
             self._fn = library().arm_reach_ddpg_update
         if b != self._work_batch:
