@@ -24,6 +24,7 @@ def cmd_train(args: argparse.Namespace) -> int:
 
     from arm_reach.config import load_config
     from arm_reach.env.layout import set_size
+    from arm_reach.io import check_out
     from arm_reach.training.run import load_run_config, story_order, train
 
     if args.resume:
@@ -37,6 +38,7 @@ def cmd_train(args: argparse.Namespace) -> int:
             overrides.append(f"seed={args.seed}")
         config = load_config(args.config or "paper", overrides)
         run_dir = Path(args.out) if args.out else _default_out(config)
+        check_out(run_dir, "--out", folder=True)
     n_stories = len(story_order(config, set_size(config.layout.train)))
     done = 0
     if args.resume and (run_dir / "stories.csv").is_file():
@@ -97,9 +99,11 @@ def _default_out(config) -> Path:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    if args.out and Path(args.out).is_dir():
-        raise ValueError(f"--out: {args.out} is a directory; give the path of a JSON file")
     from tqdm import tqdm
+
+    from arm_reach.io import check_out
+    if args.out:
+        check_out(args.out, "--out")
 
     from arm_reach.training.evaluate import evaluate_agent
     bars: list = []
@@ -128,6 +132,9 @@ def cmd_video(args: argparse.Namespace) -> int:
             raise ValueError(f"--{name.replace('_', '-')}: must be >= 1, got {getattr(args, name)}")
     if args.story is not None and not args.curriculum:
         raise ValueError("--story: only with --curriculum (it picks the recorded story)")
+    from arm_reach.io import check_out
+    if args.out:
+        check_out(args.out, "--out")
     probe_gl()  # before MuJoCo loads: a broken OpenGL gives one clear message
     from arm_reach.video import curriculum_video, rollout_video
     if args.curriculum:
@@ -147,8 +154,11 @@ def cmd_video(args: argparse.Namespace) -> int:
 def cmd_layout(args: argparse.Namespace) -> int:
     from arm_reach.config import load_config
     from arm_reach.env import load_physics, target_layout
+    from arm_reach.io import check_out
     from arm_reach.plots import plot_targets
 
+    if args.out:
+        check_out(args.out, "--out")
     config = load_config(args.config or "paper", args.set or [])
     physics = load_physics(config.env.arm)
     train, test = target_layout(physics, config.layout)
@@ -166,6 +176,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
     from arm_reach.compare import compare, members, stories_done
     from arm_reach.env.layout import set_size
+    from arm_reach.io import check_out
     from arm_reach.report import report
     from arm_reach.training.run import story_order
 
@@ -173,7 +184,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         raise ValueError(f"--workers: must be >= 1, got {args.workers}")
     todo = members(args.config, args.seeds, [c.strip() for c in args.conditions.split(",")],
                    args.set or [], args.first_seed)
-    out = Path(args.out)
+    out = check_out(args.out, "--out", folder=True)
     names = [m.name for m in todo]
     done0 = sum(m.status(out) == "done" for m in todo) if out.is_dir() else 0
     total = sum(len(story_order(m.config, set_size(m.config.layout.train))) for m in todo)
@@ -197,8 +208,15 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
+    from arm_reach.io import check_out
     from arm_reach.report import report
-    print(f"report: {report(Path(args.out), figures=args.figures)}")
+    out = Path(args.out)
+    if not out.is_dir():
+        raise FileNotFoundError(f"{out}: {'a file' if out.exists() else 'no such folder'}; give "
+                                "a comparison folder (the --out of `arm-reach compare`)")
+    if args.figures:
+        check_out(args.figures, "--figures", folder=True)
+    print(f"report: {report(out, figures=args.figures)}")
     return 0
 
 

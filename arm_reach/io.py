@@ -34,6 +34,24 @@ def atomic_path(path: Path, suffix: str = ".tmp") -> Iterator[Path]:
         Path(tmp).unlink(missing_ok=True)
 
 
+def check_out(path: Path | str, flag: str, folder: bool = False) -> Path:
+    """Refuse, before any work, an output path that cannot be written: a folder where a file is
+    wanted (or a file where a folder is), or a parent that is a file. Returns the path."""
+    path = Path(path)
+    if folder and path.exists() and not path.is_dir():
+        raise ValueError(f"{flag}: {path} exists and is a file; give a folder")
+    if not folder and path.is_dir():
+        raise ValueError(f"{flag}: {path} is a directory; give the path of a file")
+    for parent in path.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise ValueError(f"{flag}: {parent} is a file, so {path} cannot be made")
+            if not os.access(parent, os.W_OK | os.X_OK):
+                raise ValueError(f"{flag}: {parent} is not writable")
+            break
+    return path
+
+
 def _atomic(path: Path, write) -> None:
     with atomic_path(path) as tmp, open(tmp, "wb") as f:
         write(f)

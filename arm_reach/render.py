@@ -103,6 +103,9 @@ def render_traces(physics, traces: list[EpisodeTrace], path: Path, size: int = 4
     import mujoco
 
     model, data = physics.model.ptr, physics.data.ptr
+    if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera) < 0:
+        have = [model.camera(i).name for i in range(model.ncam)]
+        raise ValueError(f"--camera: no camera {camera!r} in the model; allowed are {have}")
     renderer = make_renderer(model, size)
     target_site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "target")
     fps = 1.0 / (control_timestep * frame_skip)

@@ -49,6 +49,17 @@ CASES = [  # (argv, exit code, what the message must name)
     (["video", "arm_2dof_simplification", "--size", "100", "--out", "{tmp}/v.mp4"], None,
      "--size"),
     (["layout", "smoke", "--set", "layout.train.azimuths=0"], 2, "layout.train.azimuths"),
+    # output paths that cannot be written are refused before any work
+    (["train", "smoke", "--out", "{in}/a_file/run"], 2, "--out: {in}/a_file is a file"),
+    (["evaluate", "arm_2dof_simplification", "--out", "{in}/a_file/e.json"], 2,
+     "--out: {in}/a_file is a file"),
+    (["compare", "smoke", "--out", "{in}/a_file"], 2, "--out: {in}/a_file exists and is a file"),
+    (["report", "{in}/a_file"], 2, "a_file: a file; give a comparison folder"),
+    (["report", "{in}/damaged_run", "--figures", "{in}/a_file"], 2, "--figures"),
+    (["video", "arm_2dof_simplification", "--out", "{in}"], 2, "is a directory"),
+    (["video", "arm_2dof_simplification", "--targets", "1", "--camera", "nope", "--out",
+      "{tmp}/v.mp4"], None, "--camera: no camera 'nope' in the model; allowed are ['top'"),
+    (["layout", "smoke", "--out", "{in}"], 2, "--out: {in} is a directory"),
 ]
 
 
@@ -68,6 +79,7 @@ def test_bad_input_gives_one_line_and_leaves_nothing(tmp_path, capsys, monkeypat
             return
     else:
         assert got == code
+    needle = needle.format(tmp=tmp_path, **{"in": src})
     assert len(err.splitlines()) == 1 and needle in err, err  # one line, never glued to a bar
     assert err.startswith(f"arm-reach {argv[0]}: error:")
     assert "Traceback" not in err
