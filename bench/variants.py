@@ -1,6 +1,9 @@
 """One table of variants against one baseline: each row a comparison folder's condition, with
 cumulative learning steps at the last story every run finished, the ratio to the baseline's
-(95 % bootstrap interval over seeds), stories solved, reliability, and train and test success.
+(95 % bootstrap interval over seeds), stories solved, reliability, and train and test success;
+then stories solved per run against the baseline's: the difference of the means with its 95 %
+bootstrap interval, and a permutation test of "more solved than the baseline" (exact, over every
+split of the runs, one-sided; scipy.stats.permutation_test).
 
     python bench/variants.py --baseline runs/quick:baseline \
         "paper (simplification)=runs/quick:simplification" \
@@ -16,6 +19,7 @@ import argparse
 from pathlib import Path
 
 import numpy as np
+from scipy.stats import permutation_test
 
 from arm_reach.report import _column, _fmt_ci, _nanmean, bootstrap_ci, load_runs, ratio_ci
 
@@ -25,7 +29,11 @@ def _runs(spec: str) -> tuple[str, list[dict]]:
     runs = load_runs(Path(folder))
     if condition not in runs:
         raise SystemExit(f"{spec}: no {condition!r} runs in {folder} (has {sorted(runs)})")
-    return folder, runs[condition]
+    return folder, sorted(runs[condition], key=lambda r: r["seed"])
+
+
+def _solved_per_run(runs: list[dict], n: int) -> np.ndarray:
+    return np.array([sum(row["solved"] == "1" for row in r["stories"][:n]) for r in runs], float)
 
 
 def main() -> None:
@@ -55,6 +63,21 @@ def main() -> None:
               f"| {_fmt_ci(_nanmean(rel), *bootstrap_ci(rel, rng), 2)} "
               f"| {_fmt_ci(_nanmean(tr), *bootstrap_ci(tr, rng), 2)} "
               f"| {_fmt_ci(_nanmean(te), *bootstrap_ci(te, rng), 2)} |")
+    print("\n| variant | at story | stories solved per run | more than the baseline per run "
+          "| p (one-sided, exact permutation) |")
+    print("| --- | --- | --- | --- | --- |")
+    for label, runs in rows[1:]:
+        n = min(len(r["stories"]) for r in runs + base)
+        a, b = _solved_per_run(runs, n), _solved_per_run(base, n)
+        diff = np.array([rng.choice(a, len(a)).mean() - rng.choice(b, len(b)).mean()
+                         for _ in range(2000)])
+        lo, hi = np.percentile(diff, [2.5, 97.5])
+        test = permutation_test((a, b), lambda x, y: x.mean() - y.mean(),
+                                permutation_type="independent", alternative="greater",
+                                n_resamples=np.inf)
+        print(f"| {label} | {n} | {', '.join(str(int(v)) for v in a)} (baseline "
+              f"{', '.join(str(int(v)) for v in b)}) | {a.mean() - b.mean():.2f} "
+              f"[{lo:.2f}, {hi:.2f}] | {test.pvalue:.3f} |")
     print("\nreliability: the fine-tune success rate of a run's solved stories, averaged over "
           "the runs with a solved story ('-' where none was solved)")
 
