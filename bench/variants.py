@@ -3,19 +3,22 @@ cumulative learning steps at the last story every run finished, the ratio to the
 (95 % bootstrap interval over seeds), stories solved, reliability, and train and test success;
 then stories solved per run against the baseline's: the difference of the means with its 95 %
 bootstrap interval, and a permutation test of "more solved than the baseline" (exact, over every
-split of the runs, one-sided; scipy.stats.permutation_test).
+split of the runs, one-sided; scipy.stats.permutation_test; above a million splits, 100,000
+random ones).
 
     python bench/variants.py --baseline runs/quick:baseline \
         "paper (simplification)=runs/quick:simplification" \
         "relabel=runs/quick_relabel:simplification" [--seed 0]
 
-A row is LABEL=DIR:CONDITION. Runs that have not finished every story are taken at the last
+A row is LABEL=DIR:CONDITION, or LABEL=DIR:CONDITION+DIR:CONDITION to pool the runs of several
+folders (e.g. a replication on new seeds with the original). Runs that have not finished every story are taken at the last
 story all runs of that row and the baseline reached, and the table says which story that is.
 """
 
 from __future__ import annotations
 
 import argparse
+from math import comb
 from pathlib import Path
 
 import numpy as np
@@ -24,12 +27,18 @@ from scipy.stats import permutation_test
 from arm_reach.report import _column, _fmt_ci, _nanmean, bootstrap_ci, load_runs, ratio_ci
 
 
-def _runs(spec: str) -> tuple[str, list[dict]]:
-    folder, _, condition = spec.rpartition(":")
-    runs = load_runs(Path(folder))
-    if condition not in runs:
-        raise SystemExit(f"{spec}: no {condition!r} runs in {folder} (has {sorted(runs)})")
-    return folder, sorted(runs[condition], key=lambda r: r["seed"])
+def _runs(specs: str) -> list[dict]:
+    out: list[dict] = []
+    for spec in specs.split("+"):
+        folder, _, condition = spec.rpartition(":")
+        runs = load_runs(Path(folder))
+        if condition not in runs:
+            raise SystemExit(f"{spec}: no {condition!r} runs in {folder} (has {sorted(runs)})")
+        out += sorted(runs[condition], key=lambda r: r["seed"])
+    seeds = [r["seed"] for r in out]
+    if len(set(seeds)) < len(seeds):
+        raise SystemExit(f"{specs}: a seed appears twice ({sorted(seeds)}); pool different seeds")
+    return out
 
 
 def _solved_per_run(runs: list[dict], n: int) -> np.ndarray:
@@ -38,15 +47,18 @@ def _solved_per_run(runs: list[dict], n: int) -> np.ndarray:
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    p.add_argument("--baseline", required=True, help="DIR:CONDITION of the baseline runs")
+    p.add_argument("--baseline", required=True,
+                   help="[LABEL=]DIR:CONDITION of the runs every row is set against")
     p.add_argument("rows", nargs="+", metavar="LABEL=DIR:CONDITION")
-    p.add_argument("--seed", type=int, default=0, help="bootstrap seed")
+    p.add_argument("--seed", type=int, default=0, help="bootstrap and permutation seed")
     args = p.parse_args()
     rng = np.random.default_rng(args.seed)
-    _, base = _runs(args.baseline)
-    rows = [("baseline", base)] + [(label, _runs(spec)[1]) for label, _, spec in
-                                   (r.partition("=") for r in args.rows)]
-    print("| variant | runs | at story | cumulative learning steps | ratio to baseline "
+    ref_label, _, ref_spec = args.baseline.rpartition("=")
+    ref_label = ref_label or "baseline"
+    base = _runs(ref_spec)
+    rows = [(ref_label, base)] + [(label, _runs(spec)) for label, _, spec in
+                                  (r.partition("=") for r in args.rows)]
+    print(f"| variant | runs | at story | cumulative learning steps | ratio to {ref_label} "
           "| stories solved | reliability | train success | test success |")
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for label, runs in rows:
@@ -63,8 +75,8 @@ def main() -> None:
               f"| {_fmt_ci(_nanmean(rel), *bootstrap_ci(rel, rng), 2)} "
               f"| {_fmt_ci(_nanmean(tr), *bootstrap_ci(tr, rng), 2)} "
               f"| {_fmt_ci(_nanmean(te), *bootstrap_ci(te, rng), 2)} |")
-    print("\n| variant | at story | stories solved per run | more than the baseline per run "
-          "| p (one-sided, exact permutation) |")
+    print(f"\n| variant | at story | stories solved per run ({ref_label}'s after 'against') "
+          f"| more than {ref_label} per run | p (one-sided permutation) |")
     print("| --- | --- | --- | --- | --- |")
     for label, runs in rows[1:]:
         n = min(len(r["stories"]) for r in runs + base)
@@ -72,12 +84,14 @@ def main() -> None:
         diff = np.array([rng.choice(a, len(a)).mean() - rng.choice(b, len(b)).mean()
                          for _ in range(2000)])
         lo, hi = np.percentile(diff, [2.5, 97.5])
-        test = permutation_test((a, b), lambda x, y: x.mean() - y.mean(),
-                                permutation_type="independent", alternative="greater",
-                                n_resamples=np.inf)
-        print(f"| {label} | {n} | {', '.join(str(int(v)) for v in a)} (baseline "
-              f"{', '.join(str(int(v)) for v in b)}) | {a.mean() - b.mean():.2f} "
-              f"[{lo:.2f}, {hi:.2f}] | {test.pvalue:.3f} |")
+        exact = comb(len(a) + len(b), len(a)) <= 10**6
+        test = permutation_test((a, b), lambda x, y, axis: x.mean(axis) - y.mean(axis),
+                                vectorized=True, permutation_type="independent",
+                                alternative="greater", n_resamples=np.inf if exact else 100_000,
+                                random_state=args.seed)
+        print(f"| {label} | {n} | {', '.join(str(int(v)) for v in a)} against "
+              f"{', '.join(str(int(v)) for v in b)} | {a.mean() - b.mean():.2f} "
+              f"[{lo:.2f}, {hi:.2f}] | {test.pvalue:.3f}{'' if exact else ' (100,000 splits)'} |")
     print("\nreliability: the fine-tune success rate of a run's solved stories, averaged over "
           "the runs with a solved story ('-' where none was solved)")
 
