@@ -193,6 +193,28 @@ def _rules(runs: dict) -> str:
                      "episodes per story" for rule, cap, eps in sorted(seen, key=str))
 
 
+def median_run(runs: list[dict], story: int) -> dict:
+    """The run with the median test success at `story` (the lower of the two middle ones for
+    an even count; ties broken by seed): the representative agent of a condition."""
+    ranked = sorted(runs, key=lambda r: (float(r["stories"][story - 1]["test_success"]),
+                                         r["seed"]))
+    return ranked[(len(ranked) - 1) // 2]
+
+
+def _standing(runs: dict, n_st: int) -> list[str]:
+    """How far each run got, and each condition's median run at story `n_st`."""
+    lines = ["Stories finished per run (`done`: the run has finished every story): " + ", ".join(
+        f"`{r['dir'].name}` {len(r['stories'])}{' done' if r['done'] else ''}"
+        for c in sorted(runs) for r in sorted(runs[c], key=lambda r: r["seed"])) + ".", ""]
+    medians = []
+    for c in sorted(runs):
+        m = median_run(runs[c], n_st)
+        medians.append(f"{c} `{m['dir'].name}` "
+                       f"({float(m['stories'][n_st - 1]['test_success']):.2f})")
+    lines += [f"Median run by test success at story {n_st}: " + "; ".join(medians) + ".", ""]
+    return lines
+
+
 def _per_story(runs: dict, n_st: int) -> list[str]:
     """Per story and condition: stories solved, learning steps, reliability."""
     conds = sorted(runs)
@@ -264,6 +286,7 @@ def report(out: Path, figures: Path | None = None, story_for_fig4: int = 1,
         r, lo, hi = ratio_ci(last_cum["simplification"], last_cum["baseline"], rng)
         text += [f"Cumulative learning steps, simplification / baseline: **{r:.2f}** "
                  f"[{lo:.2f}, {hi:.2f}] (the paper reports about 0.5).", ""]
+    text += _standing(runs, n_st)
     text += _per_story(runs, n_st)
     text += ["Figures: `figure4_target_size.png`, `figure5_train_success.png`, "
              "`figure6_test_success.png`, `figure7_cum_steps.png`, `figure8_reliability.png`.",

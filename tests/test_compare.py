@@ -133,3 +133,20 @@ def test_first_seed_names_and_seeds_the_members():
                                       "simplification_seed6", "simplification_seed7"]
     assert [m.config.seed for m in todo] == [6, 7, 6, 7]
     assert members("smoke", 1, ["baseline"])[0].config.seed == 0
+
+
+def test_median_run_is_the_lower_middle_by_test_success_and_ties_go_by_seed():
+    from arm_reach.report import _standing, median_run
+
+    def run(seed, tests, done=False):
+        return {"seed": seed, "dir": Path(f"simplification_seed{seed}"), "done": done,
+                "stories": [{"test_success": str(t)} for t in tests]}
+
+    runs = [run(0, [0.1, 0.5]), run(1, [0.9, 0.2]), run(2, [0.0, 0.2]), run(3, [0.3, 0.9], True)]
+    assert median_run(runs, 2)["seed"] == 2  # 0.2 (seed 1), 0.2 (seed 2), 0.5, 0.9
+    assert median_run(runs, 1)["seed"] == 0  # 0.0, 0.1, 0.3, 0.9: the lower middle is 0.1
+    assert median_run(runs[:3], 2)["seed"] == 2  # 0.2 (seed 1), 0.2 (seed 2), 0.5
+    runs.append(run(4, [0.4]))  # a run that has finished one story only
+    text = "\n".join(_standing({"simplification": runs}, 1))
+    assert ("`simplification_seed3` 2 done, `simplification_seed4` 1." in text
+            and "at story 1: simplification `simplification_seed3` (0.30)" in text)
