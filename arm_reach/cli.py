@@ -293,7 +293,8 @@ def build_parser() -> argparse.ArgumentParser:
                        "(config recording.stories) instead.")
     v.add_argument("source", metavar="RUN_DIR_OR_AGENT",
                    help="run directory, agent file, or shipped agent name")
-    v.add_argument("--out", help="MP4 path (default: videos/NAME.mp4)")
+    v.add_argument("--out", help="MP4 path (default: videos/NAME.mp4, NAME the run folder's "
+                   "or the agent file's name)")
     v.add_argument("--targets", default="8",
                    help="train, test, all, or N targets spread over both (default 8)")
     v.add_argument("--episodes", type=int, default=1, help="episodes per target (default 1)")

@@ -153,7 +153,7 @@ class AgentConfig:
                        "torch.compile (a one-off cost of seconds; several times faster); false "
                        "runs it eagerly")
     update: Literal["auto", "native", "torch"] = _f(
-        "auto", "native: the update in C (agents/native.c, built with the system C compiler on "
+        "auto", "native: the update in C (arm_reach/agents/native.c, built with the system C compiler on "
         "first use), the CPU only; torch: in torch, compiled or eager (see compile); auto: "
         "native on the CPU with one hidden layer, where it was measured faster, torch otherwise "
         "(docs/PERFORMANCE.md)")

@@ -95,6 +95,14 @@ def _caption(frame: np.ndarray, text: str) -> np.ndarray:
     return np.asarray(img)
 
 
+def check_camera(model, camera: str) -> None:
+    """A camera name the MJCF does not define is refused, naming the ones it does."""
+    import mujoco
+    if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera) < 0:
+        have = [model.camera(i).name for i in range(model.ncam)]
+        raise ValueError(f"--camera: no camera {camera!r} in the model; allowed are {have}")
+
+
 def render_traces(physics, traces: list[EpisodeTrace], path: Path, size: int = 480,
                   camera: str = "top", frame_skip: int = 1, hold_s: float = 0.3,
                   control_timestep: float = 0.01) -> int:
@@ -103,9 +111,7 @@ def render_traces(physics, traces: list[EpisodeTrace], path: Path, size: int = 4
     import mujoco
 
     model, data = physics.model.ptr, physics.data.ptr
-    if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera) < 0:
-        have = [model.camera(i).name for i in range(model.ncam)]
-        raise ValueError(f"--camera: no camera {camera!r} in the model; allowed are {have}")
+    check_camera(model, camera)
     renderer = make_renderer(model, size)
     target_site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "target")
     fps = 1.0 / (control_timestep * frame_skip)

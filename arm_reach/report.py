@@ -195,10 +195,12 @@ def _rules(runs: dict) -> str:
 
 def median_run(runs: list[dict], story: int) -> dict:
     """The run with the median test success at `story` (the lower of the two middle ones for
-    an even count; ties broken by seed): the representative agent of a condition."""
-    ranked = sorted(runs, key=lambda r: (float(r["stories"][story - 1]["test_success"]),
-                                         r["seed"]))
-    return ranked[(len(ranked) - 1) // 2]
+    an even count; ties broken by seed): the representative agent of a condition. Runs not
+    evaluated at that story are left out; None if no run was."""
+    scored = [(float(r["stories"][story - 1]["test_success"] or "nan"), r["seed"], i)
+              for i, r in enumerate(runs)]
+    ranked = sorted(s for s in scored if math.isfinite(s[0]))
+    return runs[ranked[(len(ranked) - 1) // 2][2]] if ranked else None
 
 
 def _standing(runs: dict, n_st: int) -> list[str]:
@@ -209,6 +211,9 @@ def _standing(runs: dict, n_st: int) -> list[str]:
     medians = []
     for c in sorted(runs):
         m = median_run(runs[c], n_st)
+        if m is None:
+            medians.append(f"{c}: no test success at this story")
+            continue
         medians.append(f"{c} `{m['dir'].name}` "
                        f"({float(m['stories'][n_st - 1]['test_success']):.2f})")
     lines += [f"Median run by test success at story {n_st}: " + "; ".join(medians) + ".", ""]

@@ -8,7 +8,7 @@ import numpy as np
 
 from arm_reach.agents import load_agent
 from arm_reach.env import CONTROL_TIMESTEP, load_physics, make_env, target_layout
-from arm_reach.render import render_traces, rollout
+from arm_reach.render import check_camera, render_traces, rollout
 from arm_reach.training.evaluate import resolve_agent
 from arm_reach.training.recording import load_traces
 
@@ -40,6 +40,7 @@ def rollout_video(source: str, out: Path | None, targets: str = "8", episodes: i
     agent, config = load_agent(agent_path)
     train, test = target_layout(load_physics(config.env.arm), config.layout)
     env = make_env(config.env.arm, seed=seed, config=config.env)
+    check_camera(env.physics.model.ptr, camera)  # before the rollouts
     s_min = config.curriculum.s_min
     traces = []
     for kind, target in pick_targets(train, test, targets):
@@ -49,7 +50,8 @@ def rollout_video(source: str, out: Path | None, targets: str = "8", episodes: i
             outcome = f"reached in {len(t.qpos) - 1} steps" if t.success else "not reached"
             t.caption = (f"{kind} target r={np.linalg.norm(target[:2]):.3f} m, "
                          f"episode {k + 1}: {outcome}")
-    out = Path(out) if out else Path("videos") / f"{agent_path.parent.name}.mp4"
+    name = agent_path.parent.name if agent_path.name == "agent.pt" else agent_path.stem
+    out = Path(out) if out else Path("videos") / f"{name}.mp4"  # a run's name or the agent's
     frames = render_traces(env.physics, traces, out, size=size, camera=camera,
                            frame_skip=frame_skip, control_timestep=CONTROL_TIMESTEP)
     return out, {"episodes": len(traces), "reached": sum(t.success for t in traces),

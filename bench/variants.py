@@ -10,7 +10,7 @@ random ones).
         "paper (simplification)=runs/quick:simplification" \
         "relabel=runs/quick_relabel:simplification" [--seed 0]
 
-A row is LABEL=DIR:CONDITION, or LABEL=DIR:CONDITION+DIR:CONDITION to pool the runs of several
+A row is LABEL=DIR:CONDITION (split at its last "="), or LABEL=DIR:CONDITION+DIR:CONDITION to pool the runs of several
 folders (e.g. a replication on new seeds with the original). Runs that have not finished every story are taken at the last
 story all runs of that row and the baseline reached, and the table says which story that is.
 """
@@ -57,7 +57,7 @@ def main() -> None:
     ref_label = ref_label or "baseline"
     base = _runs(ref_spec)
     rows = [(ref_label, base)] + [(label, _runs(spec)) for label, _, spec in
-                                  (r.partition("=") for r in args.rows)]
+                                  (r.rpartition("=") for r in args.rows)]
     print(f"| variant | runs | at story | cumulative learning steps | ratio to {ref_label} "
           "| stories solved | reliability | train success | test success |")
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")

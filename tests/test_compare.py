@@ -150,3 +150,14 @@ def test_median_run_is_the_lower_middle_by_test_success_and_ties_go_by_seed():
     text = "\n".join(_standing({"simplification": runs}, 1))
     assert ("`simplification_seed3` 2 done, `simplification_seed4` 1." in text
             and "at story 1: simplification `simplification_seed3` (0.30)" in text)
+
+
+def test_median_run_leaves_out_runs_not_evaluated_at_that_story():
+    from arm_reach.report import _standing, median_run
+
+    runs = [{"seed": s, "dir": Path(f"baseline_seed{s}"), "done": False,
+             "stories": [{"test_success": t}]} for s, t in ((0, ""), (1, "0.5"), (2, "0.1"))]
+    assert median_run(runs, 1)["seed"] == 2  # of 0.1 and 0.5, the lower middle
+    assert median_run(runs[:1], 1) is None
+    assert "baseline: no test success at this story" in "\n".join(_standing(
+        {"baseline": runs[:1]}, 1))

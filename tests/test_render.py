@@ -143,3 +143,17 @@ def test_caption_is_readable_on_any_background(background):
     band = out[:20].astype(int).sum(-1)
     assert band.max() - band.min() > 400  # white text against a dark band, whatever the scene
     np.testing.assert_array_equal(out[40:], frame[40:])  # the scene below is untouched
+
+
+@needs_egl
+def test_default_video_names_follow_the_run_or_the_shipped_agent(smoke_run, tmp_path):
+    for source, name in ((str(smoke_run), "run.mp4"),
+                         ("arm_2dof_simplification", "arm_2dof_simplification.mp4")):
+        proc = subprocess.run([sys.executable, "-m", "arm_reach.cli", "video", source,
+                               "--targets", "1", "--size", "160", "--frame-skip", "10"],
+                              env=ENV_EGL, capture_output=True, text=True, timeout=300,
+                              cwd=tmp_path)
+        assert proc.returncode == 0, proc.stderr
+        assert (tmp_path / "videos" / name).stat().st_size > 1000
+    assert sorted(p.name for p in (tmp_path / "videos").iterdir()) == [
+        "arm_2dof_simplification.mp4", "run.mp4"]
