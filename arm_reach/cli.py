@@ -232,10 +232,12 @@ def build_parser() -> argparse.ArgumentParser:
         description="Task simplification for DDPG (Kerzel et al., IJCNN 2018) on MuJoCo arms.")
     p.add_argument("-v", "--verbose", action="store_true", help="log at INFO level")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    from arm_reach.resources import data_dir
+    packaged = ", ".join(sorted(f.stem for f in data_dir("configs").glob("*.yaml")))
 
     t = sub.add_parser("train", help="train one run (stories of Algorithm 1) into a run directory",
                        description="Train one run. CONFIG is a YAML file or a packaged config "
-                       "name (paper, baseline, paper-deep, quick, smoke); default: paper.")
+                       f"name ({packaged}); default: paper.")
     t.add_argument("config", nargs="?", help="YAML config or packaged name (default: paper)")
     t.add_argument("--out", help="run directory (default: runs/ARM_CONDITION_seedN)")
     t.add_argument("--seed", type=int, help="the run's seed (overrides the config)")
