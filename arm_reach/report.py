@@ -193,7 +193,7 @@ def _rules(runs: dict) -> str:
                      "episodes per story" for rule, cap, eps in sorted(seen, key=str))
 
 
-def median_run(runs: list[dict], story: int) -> dict:
+def median_run(runs: list[dict], story: int) -> dict | None:
     """The run with the median test success at `story` (the lower of the two middle ones for
     an even count; ties broken by seed): the representative agent of a condition. Runs not
     evaluated at that story are left out; None if no run was."""
