@@ -66,7 +66,7 @@ def main() -> None:
         cum = np.array([float(r["stories"][n - 1]["cum_steps"]) for r in runs])
         base_cum = np.array([float(r["stories"][n - 1]["cum_steps"]) for r in base])
         ratio = ratio_ci(cum, base_cum, rng)
-        solved = sum(row["solved"] == "1" for r in runs for row in r["stories"][:n])
+        solved = int(_solved_per_run(runs, n).sum())
         rel = np.array([_nanmean(v) for v in _column(runs, "reliability")[:, :n]])
         tr, te = (_column(runs, c)[:, n - 1] for c in ("train_success", "test_success"))
         ratio_s = "1" if runs is base else f"{ratio[0]:.2f} [{ratio[1]:.2f}, {ratio[2]:.2f}]"
