@@ -66,6 +66,36 @@ def test_a_masked_member_is_left_exactly_as_it_was():
     assert not torch.equal(before[0][0], after[0][0])
 
 
+def _dead_unit_with_subnormal_moments(update):
+    """An agent whose actor's hidden unit 0 never fires (so its gradients are exactly zero),
+    with that unit's Adam moments set to a subnormal value."""
+    agent = DDPG(8, 2, AgentConfig(hidden=(32,), compile=False, update=update), seed=0)
+    with torch.no_grad():
+        agent.actor.biases[0][..., 0] = -1e6
+        for moments in (agent.actor_opt.exp_avg, agent.actor_opt.exp_avg_sq):
+            moments[0][..., 0] = 1e-40
+    return agent
+
+
+def test_subnormal_moments_are_flushed_and_the_callers_mode_is_restored():
+    """The C update reads and writes subnormals as zero (they cost a microcode assist each and
+    move no weight); the torch update keeps them, so the setting does make them; and the
+    caller's own arithmetic keeps its subnormals after the call."""
+    tiny = np.finfo(np.float32).tiny
+    batch = _batch(np.random.default_rng(4), 1, 8, 2)
+    kept = _dead_unit_with_subnormal_moments("torch")
+    kept.update(batch)
+    flushed = _dead_unit_with_subnormal_moments("native")
+    flushed.update(batch)
+    for opt_kept, opt_flushed in ((kept.actor_opt.exp_avg, flushed.actor_opt.exp_avg),
+                                  (kept.actor_opt.exp_avg_sq, flushed.actor_opt.exp_avg_sq)):
+        k, f = opt_kept[0][..., 0], opt_flushed[0][..., 0]
+        assert bool(((k != 0) & (k.abs() < tiny)).all())  # torch: 0.9e-40 or 0.999e-40
+        assert bool((f == 0).all())
+    assert np.float32(1e-39) * np.float32(0.5) != 0
+    assert float(torch.tensor(1e-39) * 0.5) != 0
+
+
 def test_one_member_batches_without_a_member_axis():
     agent = DDPG(8, 2, AgentConfig(hidden=(16,), update="native"), seed=3)
     b = _batch(np.random.default_rng(2), 1, 8, 2)

@@ -13,10 +13,19 @@
  * accumulated in registers over the reduction, a row of the right operand read once for the
  * N) and `dots4` (four dot products sharing one operand), written with GCC/Clang vector
  * extensions so that -march=native picks the SIMD width (docs/PERFORMANCE.md).
+ *
+ * The update runs with subnormal floats flushed to zero (and read as zero), the caller's mode
+ * restored on return. Adam's moments of units whose gradient is zero decay through the
+ * subnormal range, and every vector operation that meets one takes a microcode assist: a third
+ * of the update's time on the full protocol's trained members. What the flush changes is
+ * moments below 1.2e-38, which move no weight (docs/PERFORMANCE.md, session 6).
  */
 #include <math.h>
 #include <stddef.h>
 #include <string.h>
+#if defined(__SSE__)
+#include <xmmintrin.h>
+#endif
 
 #define MAXL 8
 #define SMALL 8 /* a layer with fewer outputs than this works on W transposed */
@@ -383,13 +392,39 @@ size_t arm_reach_ddpg_workspace(int B, int L, const int *asz, const int *csz) {
     return acts + 3 * (size_t)B * wmax + nparams(L, asz) + nparams(L, csz) + wmax * SMALL + B;
 }
 
-/* `work`: arm_reach_ddpg_workspace(...) floats, kept by the caller between calls (a fresh
- * allocation each call would cost its page faults every time) */
-int arm_reach_ddpg_update(int M, int B, int L, const int *asz, const int *csz, float **p,
-                          float *a_steps, float *c_steps, const float *obs, const float *act,
-                          const float *rew, const float *next_obs, const float *term,
-                          const float *mask, float gamma, float tau, float alr, float clr,
-                          float *closs, float *aloss, float *work) {
+/* flush subnormals to zero and read them as zero; returns the mode to restore */
+static inline unsigned long flush_subnormals(void) {
+#if defined(__SSE__)
+    unsigned long mode = _mm_getcsr();
+    _mm_setcsr(mode | 0x8040); /* FTZ | DAZ */
+    return mode;
+#elif defined(__aarch64__)
+    unsigned long mode;
+    __asm__ volatile("mrs %0, fpcr" : "=r"(mode));
+    __asm__ volatile("msr fpcr, %0" ::"r"(mode | (1ul << 24))); /* FZ */
+    return mode;
+#else
+    return 0;
+#endif
+}
+
+static inline void restore_mode(unsigned long mode) {
+#if defined(__SSE__)
+    _mm_setcsr((unsigned int)mode);
+#elif defined(__aarch64__)
+    __asm__ volatile("msr fpcr, %0" ::"r"(mode));
+#else
+    (void)mode;
+#endif
+}
+
+/* the update itself, in whatever floating-point mode the caller set (not inlined, so that none
+ * of its arithmetic is moved across the mode's change) */
+__attribute__((noinline)) static int update(int M, int B, int L, const int *asz, const int *csz, float **p,
+                  float *a_steps, float *c_steps, const float *obs, const float *act,
+                  const float *rew, const float *next_obs, const float *term, const float *mask,
+                  float gamma, float tau, float alr, float clr, float *closs, float *aloss,
+                  float *work) {
     if (L < 1 || L > MAXL) return 1;
     const int D = asz[0], A = asz[L], C = csz[0];
     if (C != D + A || csz[L] != 1) return 2;
@@ -461,4 +496,18 @@ int arm_reach_ddpg_update(int M, int B, int L, const int *asz, const int *csz, f
         lerp_net(L, csz, &ct, &c, tau);
     }
     return 0;
+}
+
+/* `work`: arm_reach_ddpg_workspace(...) floats, kept by the caller between calls (a fresh
+ * allocation each call would cost its page faults every time) */
+int arm_reach_ddpg_update(int M, int B, int L, const int *asz, const int *csz, float **p,
+                          float *a_steps, float *c_steps, const float *obs, const float *act,
+                          const float *rew, const float *next_obs, const float *term,
+                          const float *mask, float gamma, float tau, float alr, float clr,
+                          float *closs, float *aloss, float *work) {
+    unsigned long mode = flush_subnormals();
+    int rc = update(M, B, L, asz, csz, p, a_steps, c_steps, obs, act, rew, next_obs, term, mask,
+                    gamma, tau, alr, clr, closs, aloss, work);
+    restore_mode(mode);
+    return rc;
 }
