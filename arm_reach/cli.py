@@ -37,8 +37,8 @@ def cmd_train(args: argparse.Namespace) -> int:
         if args.seed is not None:
             overrides.append(f"seed={args.seed}")
         config = load_config(args.config or "paper", overrides)
-        run_dir = Path(args.out) if args.out else _default_out(config)
-        check_out(run_dir, "--out", folder=True)
+        run_dir = check_out(_default_out(config) if args.out is None else args.out, "--out",
+                            folder=True)
     n_stories = len(story_order(config, set_size(config.layout.train)))
     done = 0
     if args.resume and (run_dir / "stories.csv").is_file():
@@ -102,7 +102,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from arm_reach.io import check_out
-    if args.out:
+    if args.out is not None:
         check_out(args.out, "--out")
 
     from arm_reach.training.evaluate import evaluate_agent
@@ -133,7 +133,7 @@ def cmd_video(args: argparse.Namespace) -> int:
     if args.story is not None and not args.curriculum:
         raise ValueError("--story: only with --curriculum (it picks the recorded story)")
     from arm_reach.io import check_out
-    if args.out:
+    if args.out is not None:
         check_out(args.out, "--out")
     probe_gl()  # before MuJoCo loads: a broken OpenGL gives one clear message
     from arm_reach.video import curriculum_video, rollout_video
@@ -157,7 +157,7 @@ def cmd_layout(args: argparse.Namespace) -> int:
     from arm_reach.io import check_out
     from arm_reach.plots import plot_targets
 
-    if args.out:
+    if args.out is not None:
         check_out(args.out, "--out")
     config = load_config(args.config or "paper", args.set or [])
     physics = load_physics(config.env.arm)
@@ -214,7 +214,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     if not out.is_dir():
         raise FileNotFoundError(f"{out}: {'a file' if out.exists() else 'no such folder'}; give "
                                 "a comparison folder (the --out of `arm-reach compare`)")
-    if args.figures:
+    if args.figures is not None:
         check_out(args.figures, "--figures", folder=True)
     print(f"report: {report(out, figures=args.figures)}")
     return 0

@@ -46,6 +46,13 @@ def read_yaml(text: str) -> Any:
     return yaml.load(text, Loader=_Loader)
 
 
+def yaml_problem(e: yaml.YAMLError) -> str:
+    """A YAML error on one line: where, and what ("line 2, column 1: expected ...")."""
+    mark = getattr(e, "problem_mark", None)
+    what = " ".join(str(getattr(e, "problem", None) or e).split())
+    return f"line {mark.line + 1}, column {mark.column + 1}: {what}" if mark else what
+
+
 def _f(default: Any, help: str, lo: float | None = None, hi: float | None = None,
        lo_open: bool = False, allow_empty: bool = False) -> Any:
     """A dataclass field with its help text and allowed range (checked by `_check`)."""
@@ -315,7 +322,7 @@ def _load_yaml(path: Path, seen: tuple[Path, ...] = ()) -> dict:
     try:
         data = read_yaml(path.read_text()) or {}
     except yaml.YAMLError as e:
-        raise ConfigError(f"{path}: not valid YAML: {e}") from None
+        raise ConfigError(f"{path}: not valid YAML ({yaml_problem(e)})") from None
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: the top level must be a mapping")
     base = data.pop("base", None)

@@ -36,7 +36,10 @@ def atomic_path(path: Path, suffix: str = ".tmp") -> Iterator[Path]:
 
 def check_out(path: Path | str, flag: str, folder: bool = False) -> Path:
     """Refuse, before any work, an output path that cannot be written: a folder where a file is
-    wanted (or a file where a folder is), or a parent that is a file. Returns the path."""
+    wanted (or a file where a folder is), a parent that is a file, or an empty path. Returns
+    the path."""
+    if not str(path).strip():
+        raise ValueError(f"{flag}: an empty path; give a {'folder' if folder else 'file'}")
     path = Path(path)
     if folder and path.exists() and not path.is_dir():
         raise ValueError(f"{flag}: {path} exists and is a file; give a folder")

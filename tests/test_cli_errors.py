@@ -22,6 +22,7 @@ def case(tmp_path):
     run = src / "damaged_run"
     run.mkdir()
     (run / "config.yaml").write_text("seed: [unclosed\n")
+    (src / "tab.yaml").write_text("env:\n\tarm: arm_2dof\n")
     return src
 
 
@@ -29,6 +30,8 @@ CASES = [  # (argv, exit code, what the message must name)
     (["train", "smoke", "--out", "{in}/a_file"], 2, "a_file exists and is a file"),
     (["train", "--resume", "{in}/damaged_run"], 2, "config.yaml: not valid YAML"),
     (["train", "smoke", "--out", "{in}/damaged_run"], 2, "exists and is not empty"),
+    (["train", "{in}/tab.yaml", "--out", "{tmp}/run"], 2,
+     "tab.yaml: not valid YAML (line 2, column 1: found character '\\t' that cannot start"),
     (["train", "smoke", "--out", "{tmp}/run", "--set", "agent.device=cuda"], 2, "agent.device"),
     (["train", "smoke", "--out", "{tmp}/run", "--set", "env.arm=no_such_arm"], 2, "no_such_arm"),
     (["train", "smoke", "--out", "{tmp}/run", "--set", "agent.compile=yes"], 2,
@@ -60,6 +63,12 @@ CASES = [  # (argv, exit code, what the message must name)
     (["video", "arm_2dof_simplification", "--targets", "1", "--camera", "nope", "--out",
       "{tmp}/v.mp4"], None, "--camera: no camera 'nope' in the model; allowed are ['top'"),
     (["layout", "smoke", "--out", "{in}"], 2, "--out: {in} is a directory"),
+    (["train", "smoke", "--out", ""], 2, "--out: an empty path; give a folder"),
+    (["evaluate", "arm_2dof_simplification", "--out", " "], 2, "--out: an empty path"),
+    (["video", "arm_2dof_simplification", "--out", ""], 2, "--out: an empty path"),
+    (["layout", "smoke", "--out", ""], 2, "--out: an empty path"),
+    (["compare", "smoke", "--out", ""], 2, "--out: an empty path"),
+    (["report", "{in}/damaged_run", "--figures", ""], 2, "--figures: an empty path"),
 ]
 
 

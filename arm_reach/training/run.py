@@ -29,7 +29,7 @@ import yaml
 
 from arm_reach.agents import DDPG
 from arm_reach.agents.ddpg import MemberView, check_update, save_agent
-from arm_reach.config import Config, ConfigError, dump_config, from_dict, read_yaml
+from arm_reach.config import Config, ConfigError, dump_config, from_dict, read_yaml, yaml_problem
 from arm_reach.env import make_env, target_layout
 from arm_reach.errors import RunExistsError
 from arm_reach.io import atomic_torch_save, atomic_write_text, read_csv, write_csv
@@ -116,8 +116,8 @@ def load_run_config(run_dir: Path) -> Config:
     try:
         data = read_yaml(path.read_text())
     except yaml.YAMLError as e:
-        raise ConfigError(f"{path}: not valid YAML ({e.__class__.__name__}); the run's config "
-                          "is damaged") from None
+        raise ConfigError(f"{path}: not valid YAML ({yaml_problem(e)}); the run's config is "
+                          "damaged") from None
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: the top level must be a mapping; the run's config is damaged")
     agent = data.get("agent")
