@@ -14,7 +14,7 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
 
-from arm_reach.config import Config, load_config
+from arm_reach.config import Config, ConfigError, load_config
 
 log = logging.getLogger(__name__)
 
@@ -48,6 +48,22 @@ def members(config_source: str | Path, seeds: int, conditions: list[str],
                                                                f"curriculum.condition={c}",
                                                                f"seed={s}"]))
             for c in conditions for s in range(first_seed, first_seed + seeds)]
+
+
+def check_existing(todo: list[Member], out: Path) -> None:
+    """Refuse, before any work, a member folder already in `out` that was run with another
+    config: rerunning skips a finished member and resumes a killed one, so a changed command
+    would otherwise report the old runs as the new."""
+    from arm_reach.config import differences
+    from arm_reach.training.run import load_run_config
+    for m in todo:
+        if (out / m.name / "config.yaml").is_file():
+            changed = differences(load_run_config(out / m.name), m.config)
+            if changed:
+                more = f"; and {len(changed) - 1} more" if len(changed) > 1 else ""
+                raise ConfigError(f"--out: {out / m.name} was run with another config "
+                                  f"({changed[0]}{more}); give a new --out, or rerun the "
+                                  "command it was made with")
 
 
 def run_member(member: Member, out: Path) -> str:
@@ -124,6 +140,7 @@ def compare(todo: list[Member], out: Path, workers: int = 2, backend: str = "loc
     elif todo:
         from arm_reach.agents.ddpg import check_update
         check_update(todo[0].config.agent)  # a C build that cannot be made fails here
+    check_existing(todo, out)
     out.mkdir(parents=True, exist_ok=True)
     t = time.perf_counter()
     todo = [m for m in todo if m.status(out) != "done"]

@@ -160,10 +160,10 @@ class AgentConfig:
                        "torch.compile (a one-off cost of seconds; several times faster); false "
                        "runs it eagerly")
     update: Literal["auto", "native", "torch"] = _f(
-        "auto", "native: the update in C (arm_reach/agents/native.c, built with the system C compiler on "
-        "first use), the CPU only; torch: in torch, compiled or eager (see compile); auto: "
-        "native on the CPU with one hidden layer, where it was measured faster, torch otherwise "
-        "(docs/PERFORMANCE.md)")
+        "auto", "native: the update in C (arm_reach/agents/native.c, built with the system C "
+        "compiler on first use), the CPU only; torch: in torch, compiled or eager (see "
+        "compile); auto: native on the CPU with one hidden layer, where it was measured "
+        "faster, torch otherwise (docs/PERFORMANCE.md)")
 
 
 @dataclass(frozen=True)
@@ -375,6 +375,18 @@ def to_dict(config: Any) -> dict:
             return {k: plain(x) for k, x in v.items()}
         return v
     return plain(dataclasses.asdict(config))
+
+
+def differences(there: Config, here: Config) -> list[str]:
+    """Where two configs differ, key by key: "agent.tau: 0.001 there, 0.5 here"."""
+    def flat(d: dict, prefix: str = "") -> dict:
+        out = {}
+        for k, v in d.items():
+            out.update(flat(v, f"{prefix}{k}.") if isinstance(v, dict) else {prefix + k: v})
+        return out
+    a, b = flat(to_dict(there)), flat(to_dict(here))
+    return [f"{k}: {a.get(k)!r} there, {b.get(k)!r} here" for k in sorted(a.keys() | b.keys())
+            if a.get(k) != b.get(k)]
 
 
 def dump_config(config: Config) -> str:

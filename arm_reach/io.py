@@ -84,5 +84,12 @@ def write_csv(path: Path, columns: list[str], rows: Iterable[dict]) -> None:
 
 
 def read_csv(path: Path) -> list[dict]:
+    """The rows of a CSV file with a header; a row with more or fewer fields than the header
+    (a file cut short or edited by hand) is refused, naming its line."""
     with open(path, newline="") as f:
-        return list(csv.DictReader(f))
+        rows = list(csv.DictReader(f))
+    for line, row in enumerate(rows, start=2):
+        if None in row or None in row.values():
+            raise ValueError(f"{path}: line {line} has {'more' if None in row else 'fewer'} "
+                             "fields than the header; the file is damaged")
+    return rows

@@ -10,9 +10,10 @@ random ones).
         "paper (simplification)=runs/quick:simplification" \
         "relabel=runs/quick_relabel:simplification" [--seed 0]
 
-A row is LABEL=DIR:CONDITION (split at its last "="), or LABEL=DIR:CONDITION+DIR:CONDITION to pool the runs of several
-folders (e.g. a replication on new seeds with the original). Runs that have not finished every story are taken at the last
-story all runs of that row and the baseline reached, and the table says which story that is.
+A row is LABEL=DIR:CONDITION (split at its last "="), or LABEL=DIR:CONDITION+DIR:CONDITION
+to pool the runs of several folders (e.g. a replication on new seeds with the original). Runs
+that have not finished every story are taken at the last story all runs of that row and the
+baseline reached, and the table says which story that is.
 """
 
 from __future__ import annotations

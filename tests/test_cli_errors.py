@@ -23,6 +23,8 @@ def case(tmp_path):
     run.mkdir()
     (run / "config.yaml").write_text("seed: [unclosed\n")
     (src / "tab.yaml").write_text("env:\n\tarm: arm_2dof\n")
+    (src / "cut_short" / "baseline_seed0").mkdir(parents=True)
+    (src / "cut_short" / "baseline_seed0" / "stories.csv").write_text("story,cum_steps\n1,20\n2\n")
     return src
 
 
@@ -48,6 +50,7 @@ CASES = [  # (argv, exit code, what the message must name)
      2, "--address 127.0.0.1:1: no Ray cluster answers there"),
     (["compare", "smoke", "--backend", "ray", "--out", "{tmp}/cmp"], 2, "--address"),
     (["report", "{tmp}/no_such_dir"], 2, "no_such_dir"),
+    (["report", "{in}/cut_short"], 2, "stories.csv: line 3 has fewer fields than the header"),
     (["video", "arm_2dof_simplification", "--story", "1", "--out", "{tmp}/v.mp4"], 2, "--story"),
     (["video", "arm_2dof_simplification", "--size", "100", "--out", "{tmp}/v.mp4"], None,
      "--size"),

@@ -38,6 +38,15 @@ def test_compare_local_then_rerun_skips_and_report(tmp_path, capsys):
     assert main(["compare", "smoke", "--seeds", "2", "--out", str(out), "-q", *TINY]) == 0
     assert (out / "baseline_seed0" / "agent.pt").stat().st_mtime_ns == stamp
     assert main(["report", str(out)]) == 0
+    # the same folder with another config is refused before any work, naming the key: it
+    # would otherwise skip the finished members and report the old runs as the new
+    before = {p: p.stat().st_mtime_ns for p in out.rglob("*")}
+    capsys.readouterr()
+    assert main(["compare", "smoke", "--seeds", "2", "--out", str(out), "-q", *TINY,
+                 "--set", "agent.tau=0.5"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "agent.tau: 0.001 there, 0.5 here" in err, err
+    assert {p: p.stat().st_mtime_ns for p in out.rglob("*")} == before
 
 
 def test_compare_resumes_a_killed_member(tmp_path):

@@ -29,7 +29,15 @@ import yaml
 
 from arm_reach.agents import DDPG
 from arm_reach.agents.ddpg import MemberView, check_update, save_agent
-from arm_reach.config import Config, ConfigError, dump_config, from_dict, read_yaml, yaml_problem
+from arm_reach.config import (
+    Config,
+    ConfigError,
+    differences,
+    dump_config,
+    from_dict,
+    read_yaml,
+    yaml_problem,
+)
 from arm_reach.env import make_env, target_layout
 from arm_reach.errors import RunExistsError
 from arm_reach.io import atomic_torch_save, atomic_write_text, read_csv, write_csv
@@ -165,8 +173,10 @@ def run_member(learner: Learner, run_dir: Path, resume: bool = False,
     episodes, stories, start, wall0, final = [], [], 0, 0.0, {}
     ckpt = run_dir / "checkpoint.pt"
     if resume:
-        if load_run_config(run_dir) != config:
-            raise ConfigError(f"{run_dir}/config.yaml differs from the config given to resume")
+        changed = differences(load_run_config(run_dir), config)
+        if changed:
+            raise ConfigError(f"{run_dir}/config.yaml differs from the config given to resume "
+                              f"({'; '.join(changed)})")
         if (run_dir / "agent.pt").is_file():
             log.info("%s is finished; nothing to resume", run_dir)
             return run_dir
