@@ -28,8 +28,9 @@ def cmd_train(args: argparse.Namespace) -> int:
     from arm_reach.training.run import load_run_config, story_order, train
 
     if args.resume:
-        if args.config or args.set or args.seed is not None:
-            raise ValueError("--resume takes the run's own config.yaml; drop CONFIG, --seed, --set")
+        if args.config or args.set or args.seed is not None or args.out is not None:
+            raise ValueError("--resume continues the run in RUN_DIR with its own config.yaml; "
+                             "drop CONFIG, --seed, --set and --out")
         run_dir = Path(args.resume)
         config = load_run_config(run_dir)
     else:
@@ -126,15 +127,20 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 
 def cmd_video(args: argparse.Namespace) -> int:
-    from arm_reach.render import probe_gl
+    from arm_reach.render import check_size, probe_gl
     for name in ("episodes", "frame_skip"):
         if getattr(args, name) is not None and getattr(args, name) < 1:
             raise ValueError(f"--{name.replace('_', '-')}: must be >= 1, got {getattr(args, name)}")
     if args.story is not None and not args.curriculum:
         raise ValueError("--story: only with --curriculum (it picks the recorded story)")
+    for name in ("targets", "episodes"):
+        if args.curriculum and getattr(args, name) is not None:
+            raise ValueError(f"--{name}: not with --curriculum (it renders the episodes "
+                             "recorded in the story)")
     from arm_reach.io import check_out
     if args.out is not None:
         check_out(args.out, "--out")
+    check_size(args.size)
     probe_gl()  # before MuJoCo loads: a broken OpenGL gives one clear message
     from arm_reach.video import curriculum_video, rollout_video
     if args.curriculum:
@@ -143,8 +149,8 @@ def cmd_video(args: argparse.Namespace) -> int:
         path, info = curriculum_video(Path(args.source), args.story, args.out, size=args.size,
                                       camera=args.camera, frame_skip=args.frame_skip or 4)
     else:
-        path, info = rollout_video(args.source, args.out, targets=args.targets,
-                                   episodes=args.episodes, size=args.size, camera=args.camera,
+        path, info = rollout_video(args.source, args.out, targets=args.targets or "8",
+                                   episodes=args.episodes or 1, size=args.size, camera=args.camera,
                                    frame_skip=args.frame_skip or 1)
     print(f"{path}: {info['episodes']} episodes, {info['reached']} reached, "
           f"{info['frames']} frames")
@@ -297,9 +303,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="run directory, agent file, or shipped agent name")
     v.add_argument("--out", help="MP4 path (default: videos/NAME.mp4, NAME the run folder's "
                    "or the agent file's name)")
-    v.add_argument("--targets", default="8",
-                   help="train, test, all, or N targets spread over both (default 8)")
-    v.add_argument("--episodes", type=int, default=1, help="episodes per target (default 1)")
+    v.add_argument("--targets", help="train, test, all, or N targets spread over both "
+                   "(default 8; not with --curriculum)")
+    v.add_argument("--episodes", type=int, help="episodes per target (default 1; not with "
+                   "--curriculum)")
     v.add_argument("--size", type=int, default=480, help="frame size in pixels, a multiple of 16")
     v.add_argument("--camera", default="top", help="camera name in the MJCF (default top)")
     v.add_argument("--curriculum", action="store_true", help="render recorded training episodes")
@@ -346,6 +353,10 @@ def main(argv: list[str] | None = None) -> int:
         return 4
     except (ConfigError, FileNotFoundError, RunExistsError, ValueError) as e:
         print(f"arm-reach {args.command}: error: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except MemoryError as e:  # numpy's says how much was asked for
+        print(f"arm-reach {args.command}: error: out of memory: {e}; memory.capacity sets the "
+              "size of a run's two replay memories", file=sys.stderr)
         return EXIT_BAD_INPUT
     except NonFiniteLossError as e:
         print(f"arm-reach {args.command}: training stopped: {e}; the last good checkpoint "

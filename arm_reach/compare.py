@@ -44,6 +44,11 @@ def members(config_source: str | Path, seeds: int, conditions: list[str],
         raise ValueError(f"--seeds: must be >= 1, got {seeds}")
     if first_seed < 0:
         raise ValueError(f"--first-seed: must be >= 0, got {first_seed}")
+    for text in overrides:  # compare sets these per member: an override would be lost
+        key = text.partition("=")[0].strip()
+        if key in ("seed", "curriculum.condition"):
+            flag = "--first-seed and --seeds" if key == "seed" else "--conditions"
+            raise ValueError(f"--set {key}: compare sets it for each member; use {flag}")
     return [Member(f"{c}_seed{s}", load_config(config_source, [*overrides,
                                                                f"curriculum.condition={c}",
                                                                f"seed={s}"]))
@@ -51,17 +56,23 @@ def members(config_source: str | Path, seeds: int, conditions: list[str],
 
 
 def check_existing(todo: list[Member], out: Path) -> None:
-    """Refuse, before any work, a member folder already in `out` that was run with another
-    config: rerunning skips a finished member and resumes a killed one, so a changed command
-    would otherwise report the old runs as the new."""
+    """Refuse, before any work, a run folder already in `out` that was run with another config
+    (but for its seed and condition): rerunning skips a finished member and resumes a killed
+    one, and the report compares every run in the folder, so a changed command would
+    otherwise report the old runs as the new, or set runs of two configs side by side."""
     from arm_reach.config import differences
+    from arm_reach.report import run_name
     from arm_reach.training.run import load_run_config
-    for m in todo:
-        if (out / m.name / "config.yaml").is_file():
-            changed = differences(load_run_config(out / m.name), m.config)
+    if not todo or not out.is_dir():
+        return
+    own = ("seed", "curriculum.condition")
+    for d in sorted(out.iterdir()):
+        if run_name(d.name) and (d / "config.yaml").is_file():
+            changed = [c for c in differences(load_run_config(d), todo[0].config)
+                       if c.split(":")[0] not in own]
             if changed:
                 more = f"; and {len(changed) - 1} more" if len(changed) > 1 else ""
-                raise ConfigError(f"--out: {out / m.name} was run with another config "
+                raise ConfigError(f"--out: {d} was run with another config "
                                   f"({changed[0]}{more}); give a new --out, or rerun the "
                                   "command it was made with")
 
@@ -141,6 +152,9 @@ def compare(todo: list[Member], out: Path, workers: int = 2, backend: str = "loc
         from arm_reach.agents.ddpg import check_update
         check_update(todo[0].config.agent)  # a C build that cannot be made fails here
     check_existing(todo, out)
+    if todo:
+        from arm_reach.env import load_physics
+        load_physics(todo[0].config.env.arm)  # an arm that cannot be loaded fails here
     out.mkdir(parents=True, exist_ok=True)
     t = time.perf_counter()
     todo = [m for m in todo if m.status(out) != "done"]

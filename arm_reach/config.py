@@ -9,6 +9,7 @@ naming the dotted key and what is allowed.
 from __future__ import annotations
 
 import dataclasses
+import math
 import re
 import types
 import typing
@@ -274,6 +275,8 @@ def _check(f: dataclasses.Field, value: Any, key: str) -> None:
     for v in value if isinstance(value, tuple) else (value,):
         if v is None or isinstance(v, (str, bool)):
             continue
+        if isinstance(v, float) and not math.isfinite(v):
+            raise ConfigError(f"{key}: must be a finite number, got {v!r}")
         if (lo is not None and (v < lo or (lo_open and v == lo))) or (hi is not None and v > hi):
             lo_s = "" if lo is None else f"{'>' if lo_open else '>='} {lo}"
             hi_s = "" if hi is None else f"<= {hi}"
@@ -284,7 +287,7 @@ def _check(f: dataclasses.Field, value: Any, key: str) -> None:
 def _build(cls: type, data: dict, prefix: str = "") -> Any:
     hints = typing.get_type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls)}
-    unknown = sorted(set(data) - set(fields))
+    unknown = sorted(str(k) for k in set(data) - set(fields))
     if unknown:
         raise ConfigError(f"{prefix}{unknown[0]}: unknown key; allowed under "
                           f"{prefix.rstrip('.') or 'the top level'} are {sorted(fields)}")
@@ -323,14 +326,21 @@ def _load_yaml(path: Path, seen: tuple[Path, ...] = ()) -> dict:
         data = read_yaml(path.read_text()) or {}
     except yaml.YAMLError as e:
         raise ConfigError(f"{path}: not valid YAML ({yaml_problem(e)})") from None
+    except UnicodeDecodeError as e:
+        raise ConfigError(f"{path}: not a text file in UTF-8 (byte {e.start})") from None
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: the top level must be a mapping")
     base = data.pop("base", None)
     if base is None:
         return data
+    if not isinstance(base, str):
+        raise ConfigError(f"{path}: base: expected the name or path of one config, got {base!r}")
     base_path = path.parent / base
     if not base_path.is_file():
-        base_path = resolve_config_path(base)
+        try:
+            base_path = resolve_config_path(base)
+        except ConfigError as e:
+            raise ConfigError(f"{path}: base: {e}") from None
     return _merge(_load_yaml(base_path, seen + (path,)), data)
 
 
@@ -339,7 +349,11 @@ def parse_override(text: str) -> dict:
     key, sep, raw = text.partition("=")
     if not sep or not key:
         raise ConfigError(f"--set {text!r}: expected key.sub=value")
-    value = read_yaml(raw) if raw.strip() else None
+    try:
+        value = read_yaml(raw) if raw.strip() else None
+    except yaml.YAMLError as e:
+        raise ConfigError(f"--set {text!r}: the value is not valid YAML ({yaml_problem(e)})"
+                          ) from None
     out: dict = {}
     node = out
     parts = key.strip().split(".")

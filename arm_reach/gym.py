@@ -9,13 +9,15 @@ Reaching the target is `terminated`; the time limit is `truncated` (it is not te
 
 from __future__ import annotations
 
+import json
+import math
 from typing import Any
 
 import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from arm_reach.config import EnvConfig, LayoutConfig, load_config
+from arm_reach.config import load_config
 from arm_reach.env import make_env, target_layout
 
 
@@ -24,28 +26,40 @@ class ArmReachEnv(gymnasium.Env):
     environment offers no render mode, so that Gymnasium's checker does not ask for one."""
     metadata = {"render_modes": ["rgb_array"], "render_fps": 100}
 
-    def __init__(self, arm: str = "arm_2dof", target: Any = None, targets: str = "train",
+    def __init__(self, arm: str | None = None, target: Any = None, targets: str | None = None,
                  target_size: float | None = None, config: str | None = None,
                  max_steps: int | None = None, render_mode: str | None = None):
+        """`arm` (default arm_2dof) and `max_steps` override the config's env.arm and
+        env.max_steps, checked as `--set` values are; `target` ([x, y] or [x, y, z] in metres)
+        and `targets` ("train", the default, or "test") are exclusive."""
         from arm_reach.render import _disabled, _gl_backend
         if _disabled(_gl_backend()):
             self.metadata = {**self.metadata, "render_modes": []}
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode: allowed here are {self.metadata['render_modes']} "
                              f"(MUJOCO_GL={_gl_backend()}), got {render_mode!r}")
-        cfg = load_config(config) if config else load_config({"env": {"arm": arm}})
-        arm = cfg.env.arm
-        env_cfg = cfg.env if max_steps is None else EnvConfig(
-            **{**cfg.env.__dict__, "max_steps": max_steps})
-        self._env = make_env(arm, seed=0, config=env_cfg)
+        overrides = [f"env.{k}={json.dumps(v)}" for k, v in (("arm", arm), ("max_steps", max_steps))
+                     if v is not None]
+        cfg = load_config(config, overrides)
+        env_cfg = cfg.env
+        if target is not None and targets is not None:
+            raise ValueError("target and targets: give one (a fixed target, or the layout's "
+                             "'train' or 'test' targets), got both")
+        if targets not in (None, "train", "test"):
+            raise ValueError(f"targets: allowed are 'train', 'test', got {targets!r}")
+        if target_size is not None and not (math.isfinite(target_size) and target_size > 0):
+            raise ValueError(f"target_size: must be a finite number > 0 (metres), got "
+                             f"{target_size!r}")
+        self._env = make_env(env_cfg.arm, seed=0, config=env_cfg)
         physics = self._env.physics
         if target is not None:
-            self._targets = np.asarray(target, float).reshape(1, 3)
+            xyz = np.asarray(target, float).ravel()
+            if xyz.shape not in ((2,), (3,)) or not np.isfinite(xyz).all():
+                raise ValueError(f"target: expected [x, y] or [x, y, z] in metres, got {target!r}")
+            self._targets = np.append(xyz, 0.0)[None, :3] if len(xyz) == 2 else xyz[None]
         else:
-            train, test = target_layout(physics, cfg.layout if config else LayoutConfig())
-            if targets not in ("train", "test"):
-                raise ValueError(f"targets: allowed are 'train', 'test', got {targets!r}")
-            self._targets = train if targets == "train" else test
+            train, test = target_layout(physics, cfg.layout)
+            self._targets = test if targets == "test" else train
         self._size = cfg.curriculum.s_min if target_size is None else float(target_size)
         n_obs = self._env.observation_spec()["observation"].shape[0]
         n_act = self._env.action_spec().shape[0]

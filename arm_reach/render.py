@@ -69,10 +69,15 @@ def probe_gl() -> None:
                           ) from None
 
 
-def make_renderer(model, size: int):
-    """A `mujoco.Renderer`, or a `RenderError` that names the backend and the fix."""
+def check_size(size: int) -> None:
+    """A frame size the video codec takes (a multiple of its 16-pixel blocks), or one error."""
     if size % 16 or size < 16:
         raise ValueError(f"--size: must be a positive multiple of 16, got {size}")
+
+
+def make_renderer(model, size: int):
+    """A `mujoco.Renderer`, or a `RenderError` that names the backend and the fix."""
+    check_size(size)
     probe_gl()
     import mujoco
     model.vis.global_.offwidth = max(model.vis.global_.offwidth, size)

@@ -11,11 +11,46 @@ from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 from arm_reach.io import atomic_write_text, read_csv
 
 COLORS = {"baseline": "tab:gray", "simplification": "tab:blue"}
 _NAME = re.compile(r"^(?P<condition>[a-z_]+)_seed(?P<seed>\d+)$")
+
+
+# the columns the report reads, and those of them that hold numbers (empty: not evaluated)
+STORY_COLUMNS = {"story": True, "steps": True, "cum_steps": True, "solved": True,
+                 "train_success": True, "test_success": True, "wall_s": True}
+EPISODE_COLUMNS = {"story": True, "episode": True, "target_size": True, "success": True,
+                   "phase": False}
+
+
+def _table(path: Path, columns: dict[str, bool]) -> list[dict]:
+    """A run's CSV, checked: it is there, has every column the report reads, and holds numbers
+    where numbers belong; each fault is one error naming the file (and the line)."""
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: missing, so the run folder is damaged; move the run "
+                                "out of the comparison folder, or rerun it")
+    rows = read_csv(path)
+    if rows:
+        missing = [c for c in columns if c not in rows[0]]
+        if missing:
+            raise ValueError(f"{path}: no column {missing[0]!r}; the file is damaged")
+    for line, row in enumerate(rows, start=2):
+        for c, number in columns.items():
+            try:
+                if number and row[c] != "":
+                    float(row[c])
+            except ValueError:
+                raise ValueError(f"{path}: line {line}, column {c!r}: {row[c]!r} is not a "
+                                 "number; the file is damaged") from None
+    return rows
+
+
+def run_name(name: str) -> bool:
+    """Whether a folder name is a comparison member's (CONDITION_seedN)."""
+    return _NAME.match(name) is not None
 
 
 def load_runs(out: Path) -> dict[str, list[dict]]:
@@ -25,12 +60,13 @@ def load_runs(out: Path) -> dict[str, list[dict]]:
         m = _NAME.match(d.name)
         if not (m and (d / "stories.csv").is_file()):
             continue
-        stories = read_csv(d / "stories.csv")
+        stories = _table(d / "stories.csv", STORY_COLUMNS)
         if not stories:
             continue
         runs[m["condition"]].append({
             "seed": int(m["seed"]), "dir": d, "stories": stories,
-            "episodes": read_csv(d / "episodes.csv"), "done": (d / "agent.pt").is_file()})
+            "episodes": _table(d / "episodes.csv", EPISODE_COLUMNS),
+            "done": (d / "agent.pt").is_file()})
     if not runs:
         raise FileNotFoundError(f"{out}: no run directories (CONDITION_seedN/stories.csv)")
     return dict(runs)
@@ -181,12 +217,20 @@ def _fmt_ci(mean: float, lo: float, hi: float, digits: int = 0) -> str:
 
 def _rules(runs: dict) -> str:
     """The story end rule and caps, from the runs' resolved configs."""
-    from arm_reach.config import read_yaml
+    from arm_reach.config import ConfigError, read_yaml, yaml_problem
     seen = set()
     for rs in runs.values():
         for r in rs:
             path = r["dir"] / "config.yaml"
-            st = read_yaml(path.read_text()).get("story", {}) if path.is_file() else {}
+            try:
+                data = read_yaml(path.read_text()) if path.is_file() else {}
+            except yaml.YAMLError as e:
+                raise ConfigError(f"{path}: not valid YAML ({yaml_problem(e)}); the run's "
+                                  "config is damaged") from None
+            st = (data.get("story") if isinstance(data, dict) else None) or {}
+            if not isinstance(st, dict):
+                raise ConfigError(f"{path}: story: expected a mapping; the run's config is "
+                                  "damaged")
             seen.add((st.get("end_rule", "cumulative"), st.get("max_steps"),
                       st.get("max_episodes")))
     return "; ".join(f"end rule `{rule}`, cap {cap or 'none'} learning steps and {eps} "
@@ -248,6 +292,7 @@ def report(out: Path, figures: Path | None = None, story_for_fig4: int = 1,
     out = Path(out)
     figures = Path(figures) if figures else out
     runs = load_runs(out)
+    rules = _rules(runs)  # reads every run's config: a damaged one stops the report here
     rng = np.random.default_rng(seed)
     _plot_target_size(runs, story_for_fig4, figures / "figure4_target_size.png")
     _plot_per_story(runs, "train_success", "success on training targets",
@@ -282,7 +327,7 @@ def report(out: Path, figures: Path | None = None, story_for_fig4: int = 1,
             f"| {_fmt_ci(unsolved.mean(), *bootstrap_ci(unsolved, rng), 1)} "
             f"| {_fmt_ci(_nanmean(rel), *bootstrap_ci(rel, rng), 2)} "
             f"| {_fmt_ci(wall.mean(), *bootstrap_ci(wall, rng), 1)} |")
-    text = ["# Comparison", "", f"Runs in `{out}`; {_rules(runs)}. Mean over seeds with a 95 % "
+    text = ["# Comparison", "", f"Runs in `{out}`; {rules}. Mean over seeds with a 95 % "
             f"bootstrap interval (2,000 resamples of the seeds), at story {n_st}, the last story "
             "that every run has finished. Unsolved stories count with the steps they ran to "
             "their cap; reliability is the success rate of a solved story's fine-tune episodes, "

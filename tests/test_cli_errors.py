@@ -8,6 +8,10 @@ import sys
 import pytest
 
 from arm_reach.cli import main
+from arm_reach.config import dump_config, load_config
+from arm_reach.resources import data_dir
+
+AGENTS = data_dir("agents")
 
 
 def files(path):
@@ -25,6 +29,37 @@ def case(tmp_path):
     (src / "tab.yaml").write_text("env:\n\tarm: arm_2dof\n")
     (src / "cut_short" / "baseline_seed0").mkdir(parents=True)
     (src / "cut_short" / "baseline_seed0" / "stories.csv").write_text("story,cum_steps\n1,20\n2\n")
+    (src / "bad.xml").write_text("<mujoco><worldbody>")
+    (src / "base5.yaml").write_text("base: 5\n")
+    (src / "nobase.yaml").write_text("base: nosuch.yaml\n")
+    (src / "intkey.yaml").write_text("1: 2\nfoo: 3\n")
+    (src / "latin1.yaml").write_bytes("env:\n  arm: \xe9\n".encode("latin-1"))
+    # a run that lost its checkpoint.pt after two stories
+    lost = src / "lost_checkpoint"
+    lost.mkdir()
+    (lost / "config.yaml").write_text(dump_config(load_config("smoke")))
+    (lost / "stories.csv").write_text("story,steps\n1,10\n2,10\n")
+    # a run whose checkpoint.pt is an agent file, not a resume checkpoint
+    wrong = src / "agent_as_checkpoint"
+    wrong.mkdir()
+    (wrong / "config.yaml").write_text(dump_config(load_config(
+        AGENTS / "arm_2dof_simplification.yaml", ["memory.capacity=1000"])))
+    (wrong / "checkpoint.pt").write_bytes((AGENTS / "arm_2dof_simplification.pt").read_bytes())
+    # comparison folders whose one run is damaged in one way each
+    header = "story,steps,cum_steps,solved,train_success,test_success,wall_s\n"
+    episodes = "story,episode,target_size,success,phase\n1,1,0.04,1,learn\n"
+    for name, stories, eps, config in [
+            ("no_column", "story,steps\n1,10\n", episodes, None),
+            ("not_number", header + "1,10,10,1,abc,0.5,1.0\n", episodes, None),
+            ("no_episodes", header + "1,10,10,1,0.5,0.5,1.0\n", None, None),
+            ("bad_config", header + "1,10,10,1,0.5,0.5,1.0\n", episodes, "seed: [\n")]:
+        run = src / name / "baseline_seed0"
+        run.mkdir(parents=True)
+        (run / "stories.csv").write_text(stories)
+        if eps:
+            (run / "episodes.csv").write_text(eps)
+        if config:
+            (run / "config.yaml").write_text(config)
     return src
 
 
@@ -52,8 +87,10 @@ CASES = [  # (argv, exit code, what the message must name)
     (["report", "{tmp}/no_such_dir"], 2, "no_such_dir"),
     (["report", "{in}/cut_short"], 2, "stories.csv: line 3 has fewer fields than the header"),
     (["video", "arm_2dof_simplification", "--story", "1", "--out", "{tmp}/v.mp4"], 2, "--story"),
-    (["video", "arm_2dof_simplification", "--size", "100", "--out", "{tmp}/v.mp4"], None,
-     "--size"),
+    (["video", "arm_2dof_simplification", "--size", "100", "--out", "{tmp}/v.mp4"], 2,
+     "--size: must be a positive multiple of 16, got 100"),  # before any rollout
+    (["video", "{in}/lost_checkpoint", "--curriculum", "--story", "1", "--targets", "3"], 2,
+     "--targets: not with --curriculum"),
     (["layout", "smoke", "--set", "layout.train.azimuths=0"], 2, "layout.train.azimuths"),
     # output paths that cannot be written are refused before any work
     (["train", "smoke", "--out", "{in}/a_file/run"], 2, "--out: {in}/a_file is a file"),
@@ -72,6 +109,44 @@ CASES = [  # (argv, exit code, what the message must name)
     (["layout", "smoke", "--out", ""], 2, "--out: an empty path"),
     (["compare", "smoke", "--out", ""], 2, "--out: an empty path"),
     (["report", "{in}/damaged_run", "--figures", ""], 2, "--figures: an empty path"),
+    # values that are not what a key takes
+    (["train", "smoke", "--out", "{tmp}/run", "--set", "agent.hidden=[400"], 2,
+     "--set 'agent.hidden=[400': the value is not valid YAML (line 1, column 5"),
+    (["train", "smoke", "--out", "{tmp}/run", "--set", "curriculum.s_min=.nan"], 2,
+     "curriculum.s_min: must be a finite number, got nan"),
+    (["train", "smoke", "--out", "{tmp}/run", "--set", "agent.gamma=.inf"], 2,
+     "agent.gamma: must be a finite number, got inf"),
+    (["train", "smoke", "--out", "{tmp}/run", "--set", "memory.capacity=1e14"], 2,
+     "out of memory: Unable to allocate"),
+    (["train", "smoke", "--out", "{tmp}/run", "--set", "env.arm={in}/bad.xml"], 2,
+     "env.arm: {in}/bad.xml: not a valid MJCF model (XML parse error"),
+    (["compare", "smoke", "--out", "{tmp}/cmp", "--set", "env.arm={in}/bad.xml"], 2,
+     "env.arm: {in}/bad.xml: not a valid MJCF model"),
+    (["compare", "smoke", "--out", "{tmp}/cmp", "--set", "seed=7"], 2,
+     "--set seed: compare sets it for each member; use --first-seed and --seeds"),
+    (["compare", "smoke", "--out", "{tmp}/cmp", "--set", "curriculum.condition=baseline"], 2,
+     "--set curriculum.condition: compare sets it for each member; use --conditions"),
+    # configs that are not what a config file holds
+    (["train", "{in}/base5.yaml", "--out", "{tmp}/run"], 2,
+     "base5.yaml: base: expected the name or path of one config, got 5"),
+    (["train", "{in}/nobase.yaml", "--out", "{tmp}/run"], 2,
+     "nobase.yaml: base: config 'nosuch.yaml': no such file"),
+    (["train", "{in}/intkey.yaml", "--out", "{tmp}/run"], 2, "1: unknown key"),
+    (["train", "{in}/latin1.yaml", "--out", "{tmp}/run"], 2,
+     "latin1.yaml: not a text file in UTF-8"),
+    # resuming
+    (["train", "--resume", "{in}/lost_checkpoint", "--out", "{tmp}/elsewhere"], 2,
+     "drop CONFIG, --seed, --set and --out"),
+    (["train", "--resume", "{in}/agent_as_checkpoint"], 2,
+     "checkpoint.pt: not a resume checkpoint (KeyError"),
+    (["train", "--resume", "{in}/lost_checkpoint"], 2,
+     "checkpoint.pt: missing, but {in}/lost_checkpoint/stories.csv holds 2 stories"),
+    # a comparison folder with a damaged run
+    (["report", "{in}/no_column"], 2, "stories.csv: no column 'cum_steps'"),
+    (["report", "{in}/not_number"], 2,
+     "stories.csv: line 2, column 'train_success': 'abc' is not a number"),
+    (["report", "{in}/no_episodes"], 2, "episodes.csv: missing"),
+    (["report", "{in}/bad_config"], 2, "config.yaml: not valid YAML (line 2, column 1"),
 ]
 
 

@@ -46,6 +46,11 @@ def test_compare_local_then_rerun_skips_and_report(tmp_path, capsys):
                  "--set", "agent.tau=0.5"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "agent.tau: 0.001 there, 0.5 here" in err, err
+    # and so are new members beside runs of another config, which the report would set
+    # side by side
+    assert main(["compare", "smoke", "--seeds", "1", "--first-seed", "5", "--out", str(out),
+                 "-q", *TINY, "--set", "agent.tau=0.5"]) == 2
+    assert "baseline_seed0 was run with another config" in capsys.readouterr().err
     assert {p: p.stat().st_mtime_ns for p in out.rglob("*")} == before
 
 

@@ -32,6 +32,32 @@ def test_reach_terminates_and_time_limit_truncates():
     assert (r, term, trunc, info["is_success"]) == (10.0, True, False, True)
 
 
+def test_arm_and_max_steps_override_the_config_and_are_checked():
+    env = gym.make("ArmReach-v0", config="smoke", arm="arm_6dof", max_steps=7)
+    assert env.action_space.shape == (6,)
+    env.reset(seed=0)
+    for _ in range(7):
+        *_, term, trunc, _ = env.step(np.zeros(6, np.float32))
+    assert trunc and not term
+    planar = gym.make("ArmReach-v0", target=[0.1, 0.05])  # z = 0 for a planar target
+    assert planar.unwrapped._targets.tolist() == [[0.1, 0.05, 0.0]]
+
+
+@pytest.mark.parametrize("kwargs, needle", [
+    ({"max_steps": 0}, "env.max_steps: must be >= 1, got 0"),
+    ({"target_size": -1.0}, "target_size: must be a finite number > 0"),
+    ({"target_size": float("nan")}, "target_size: must be a finite number > 0"),
+    ({"target": [0.1, 0.05, 0.0], "targets": "test"}, "target and targets: give one"),
+    ({"targets": "bogus"}, "targets: allowed are 'train', 'test', got 'bogus'"),
+    ({"target": [0.1]}, "target: expected [x, y] or [x, y, z] in metres, got [0.1]"),
+    ({"arm": "no_such_arm"}, "no_such_arm"),
+])
+def test_bad_constructor_arguments_are_one_clear_error(kwargs, needle):
+    with pytest.raises(ValueError) as e:
+        gym.make("ArmReach-v0", **kwargs)
+    assert needle in str(e.value) and len(str(e.value).splitlines()) == 1
+
+
 def test_same_seed_same_start():
     env = gym.make("ArmReach-v0")
     a, _ = env.reset(seed=4)

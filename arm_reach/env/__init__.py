@@ -28,7 +28,12 @@ def load_physics(arm: str | Path) -> ArmPhysics:
     if str(arm) in arms.BUILDERS:
         xml, assets = arms.build_xml(str(arm))
         return ArmPhysics.from_xml_string(xml, assets=assets)
-    return ArmPhysics.from_xml_path(str(resolve_arm(arm)))
+    path = resolve_arm(arm)
+    try:
+        return ArmPhysics.from_xml_path(str(path))
+    except ValueError as e:  # MuJoCo's parse and compile errors, over several lines
+        raise ValueError(f"env.arm: {path}: not a valid MJCF model "
+                         f"({' '.join(str(e).split())})") from None
 
 
 def make_env(arm: str | Path = "arm_2dof", seed: int | None = 0,

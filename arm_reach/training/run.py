@@ -117,6 +117,16 @@ def _restore(learner: Learner, state: dict) -> None:
     learner.episodes_done, learner.cum_steps = state["episodes_done"], state["cum_steps"]
 
 
+def _kept(path: Path, start: int) -> list[dict]:
+    """The rows of a run's CSV up to story `start` (those a resume from there keeps)."""
+    rows = read_csv(path)
+    for line, row in enumerate(rows, start=2):
+        if not str(row.get("story")).isdigit():
+            raise ValueError(f"{path}: line {line}, column 'story': {row.get('story')!r} is not a "
+                             "story number; the file is damaged")
+    return [r for r in rows if int(r["story"]) <= start]
+
+
 def load_run_config(run_dir: Path) -> Config:
     path = Path(run_dir) / "config.yaml"
     if not path.is_file():
@@ -186,12 +196,24 @@ def run_member(learner: Learner, run_dir: Path, resume: bool = False,
             except Exception as e:
                 raise ValueError(f"{ckpt}: not a readable checkpoint ({type(e).__name__}: {e})"
                                  ) from None
-            _restore(learner, state)
-            start, wall0 = state["next_story"], state["wall_s"]
+            try:
+                _restore(learner, state)
+                start, wall0 = state["next_story"], state["wall_s"]
+            except (KeyError, TypeError, IndexError) as e:
+                raise ValueError(f"{ckpt}: not a resume checkpoint ({type(e).__name__}: {e}); "
+                                 "it is written by train at each story's end") from None
+            except ValueError as e:  # networks of another shape
+                raise ValueError(f"{ckpt}: {e}") from None
             final = state.get("final_eval", {})
-            keep = lambda rows: [r for r in rows if int(r["story"]) <= start]  # noqa: E731
-            episodes = keep(read_csv(run_dir / "episodes.csv"))
-            stories = keep(read_csv(run_dir / "stories.csv"))
+            episodes, stories = (_kept(run_dir / name, start)
+                                 for name in ("episodes.csv", "stories.csv"))
+        elif (run_dir / "stories.csv").is_file() and len(read_csv(run_dir / "stories.csv")) > 1:
+            # only a kill between the first story's stories.csv and its checkpoint leaves a
+            # story without checkpoint.pt; more means the file was removed
+            raise ValueError(f"{ckpt}: missing, but {run_dir}/stories.csv holds "
+                             f"{len(read_csv(run_dir / 'stories.csv'))} stories; resuming would "
+                             "redo them from story 1. Put checkpoint.pt back, or train a new run "
+                             "with --out")
         log.info("resuming %s at story %d", run_dir, start)
     else:
         if run_dir.exists() and not run_dir.is_dir():
