@@ -38,8 +38,9 @@ def members(config_source: str | Path, seeds: int, conditions: list[str],
     """One member per condition and seed first_seed..first_seed+seeds-1; configs are checked
     before any work."""
     bad = [c for c in conditions if c not in CONDITIONS]
-    if bad or not conditions:
-        raise ValueError(f"--conditions: allowed are {list(CONDITIONS)}, got {conditions}")
+    if bad or not conditions or len(set(conditions)) < len(conditions):
+        raise ValueError(f"--conditions: allowed are {list(CONDITIONS)}, each at most once, "
+                         f"got {conditions}")
     if seeds < 1:
         raise ValueError(f"--seeds: must be >= 1, got {seeds}")
     if first_seed < 0:
@@ -143,6 +144,9 @@ def compare(todo: list[Member], out: Path, workers: int = 2, backend: str = "loc
         raise ValueError("--lockstep runs on this machine: use it with --backend local")
     if backend not in ("local", "ray"):
         raise ValueError(f"--backend: allowed are 'local', 'ray', got {backend!r}")
+    if backend == "local" and address is not None:
+        raise ValueError("--address: only with --backend ray (a local comparison runs on this "
+                         "machine)")
     if workers < 1:
         raise ValueError(f"--workers: must be >= 1, got {workers}")
     if backend == "ray":

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
 
 from arm_reach.agents import load_agent
+from arm_reach.compare import CONDITIONS
 from arm_reach.env import CONTROL_TIMESTEP, load_physics, make_env, target_layout
 from arm_reach.render import check_camera, render_traces, rollout
 from arm_reach.training.evaluate import resolve_agent
@@ -32,6 +34,22 @@ def pick_targets(train: np.ndarray, test: np.ndarray, which: str) -> list[tuple[
     return [named[i] for i in np.linspace(0, len(named) - 1, n).round().astype(int)]
 
 
+def default_name(agent_path: Path) -> str:
+    """A video's default name: a run's folder name for its agent.pt, RUN_story_NNNN for one of
+    its story checkpoints, the file's own name for any other agent file (a shipped agent's).
+    A comparison member's name is prefixed with its comparison folder's, so that the
+    baseline_seed0 of two comparisons do not overwrite each other's video."""
+    path = Path(agent_path).absolute()
+    if path.name == "agent.pt":
+        run, name = path.parent, path.parent.name
+    elif path.parent.name == "checkpoints":
+        run, name = path.parent.parent, f"{path.parent.parent.name}_{path.stem}"
+    else:
+        return path.stem
+    member = re.fullmatch(rf"({'|'.join(CONDITIONS)})_seed\d+", run.name)
+    return f"{run.parent.name}_{name}" if member and run.parent.name else name
+
+
 def rollout_video(source: str, out: Path | None, targets: str = "8", episodes: int = 1,
                   size: int = 480, camera: str = "top", seed: int = 0,
                   frame_skip: int = 1) -> tuple[Path, dict]:
@@ -50,8 +68,7 @@ def rollout_video(source: str, out: Path | None, targets: str = "8", episodes: i
             outcome = f"reached in {len(t.qpos) - 1} steps" if t.success else "not reached"
             t.caption = (f"{kind} target r={np.linalg.norm(target[:2]):.3f} m, "
                          f"episode {k + 1}: {outcome}")
-    name = agent_path.parent.name if agent_path.name == "agent.pt" else agent_path.stem
-    out = Path(out) if out else Path("videos") / f"{name}.mp4"  # a run's name or the agent's
+    out = Path(out) if out else Path("videos") / f"{default_name(agent_path)}.mp4"
     frames = render_traces(env.physics, traces, out, size=size, camera=camera,
                            frame_skip=frame_skip, control_timestep=CONTROL_TIMESTEP)
     return out, {"episodes": len(traces), "reached": sum(t.success for t in traces),
@@ -70,7 +87,8 @@ def curriculum_video(run_dir: Path, story: int, out: Path | None, size: int = 48
         raise FileNotFoundError(f"{path}: no recording of story {story}; recorded: {have or 'none'}"
                                 " (config: recording.stories, recording.every)")
     traces = load_traces(path)
-    out = Path(out) if out else Path("videos") / f"{run_dir.name}_story{story}.mp4"
+    out = (Path(out) if out else
+           Path("videos") / f"{default_name(Path(run_dir) / 'agent.pt')}_story{story}.mp4")
     frames = render_traces(load_physics(config.env.arm), traces, out, size=size, camera=camera,
                            frame_skip=frame_skip, control_timestep=CONTROL_TIMESTEP)
     return out, {"episodes": len(traces), "reached": sum(t.success for t in traces),

@@ -145,6 +145,19 @@ def test_caption_is_readable_on_any_background(background):
     np.testing.assert_array_equal(out[40:], frame[40:])  # the scene below is untouched
 
 
+def test_default_video_names_tell_runs_of_two_comparisons_apart(tmp_path):
+    from arm_reach.video import default_name
+    a, b = tmp_path / "quick_a" / "baseline_seed0", tmp_path / "quick_b" / "baseline_seed0"
+    assert default_name(a / "agent.pt") == "quick_a_baseline_seed0"
+    assert default_name(b / "agent.pt") == "quick_b_baseline_seed0"
+    assert default_name(b / "checkpoints" / "story_0005.pt") == "quick_b_baseline_seed0_story_0005"
+    assert default_name(tmp_path / "runs" / "my_run" / "agent.pt") == "my_run"  # not a member
+    assert default_name(tmp_path / "my_run" / "checkpoints" / "story_0002.pt") == (
+        "my_run_story_0002")
+    assert default_name(tmp_path / "agents" / "arm_2dof_simplification.pt") == (
+        "arm_2dof_simplification")
+
+
 @needs_egl
 def test_default_video_names_follow_the_run_or_the_shipped_agent(smoke_run, tmp_path):
     for source, name in ((str(smoke_run), "run.mp4"),
