@@ -302,7 +302,8 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("source", metavar="RUN_DIR_OR_AGENT",
                    help="run directory, agent file, or shipped agent name")
     v.add_argument("--out", help="MP4 path (default: videos/NAME.mp4, NAME the run folder's "
-                   "or the agent file's name)")
+                   "name, COMPARISON_RUN for a comparison's run, RUN_story_NNNN for a story "
+                   "checkpoint, or the agent file's name)")
     v.add_argument("--targets", help="train, test, all, or N targets spread over both "
                    "(default 8; not with --curriculum)")
     v.add_argument("--episodes", type=int, help="episodes per target (default 1; not with "

@@ -96,6 +96,9 @@ CASES = [  # (argv, exit code, what the message must name)
     (["video", "{in}/lost_checkpoint", "--curriculum", "--story", "1", "--targets", "3"], 2,
      "--targets: not with --curriculum"),
     (["layout", "smoke", "--set", "layout.train.azimuths=0"], 2, "layout.train.azimuths"),
+    (["layout", "smoke", "--set", "layout.test.elevations_deg=[0,45]"], 2,
+     "layout.test.elevations_deg: this arm is planar, so its targets lie in its plane; "
+     "allowed is [0.0], got [0.0, 45.0]"),
     # output paths that cannot be written are refused before any work
     (["train", "smoke", "--out", "{in}/a_file/run"], 2, "--out: {in}/a_file is a file"),
     (["evaluate", "arm_2dof_simplification", "--out", "{in}/a_file/e.json"], 2,

@@ -57,5 +57,11 @@ def make_env(arm: str | Path = "arm_2dof", seed: int | None = 0,
 
 def target_layout(physics: ArmPhysics, layout: LayoutConfig) -> tuple[np.ndarray, np.ndarray]:
     """(train, test) target positions for this arm: the layout scaled by its reach."""
+    if physics.target_frame == "polar":  # a planar arm reaches only targets in its plane
+        for name in ("train", "test"):
+            elevations = list(getattr(layout, name).elevations_deg)
+            if any(e != 0 for e in elevations):
+                raise ValueError(f"layout.{name}.elevations_deg: this arm is planar, so its "
+                                 f"targets lie in its plane; allowed is [0.0], got {elevations}")
     reach, base = physics.reach, physics.base_position()
     return target_set(layout.train, reach, base), target_set(layout.test, reach, base)

@@ -70,7 +70,8 @@ class ReachTask(base.Task):
         else:
             raise ValueError(f"target_size {self.target_size} at {self.target_position}: the "
                              f"fingertip started inside the target in {MAX_START_DRAWS} draws; "
-                             "the target covers (nearly) the whole workspace")
+                             "the target covers (nearly) the whole workspace (curriculum.s_min "
+                             "and s_max set the target's radius)")
         super().initialize_episode(physics)
 
     def before_step(self, action, physics: ArmPhysics) -> None:
