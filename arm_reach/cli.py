@@ -161,10 +161,11 @@ def cmd_layout(args: argparse.Namespace) -> int:
     from arm_reach.config import load_config
     from arm_reach.env import load_physics, target_layout
     from arm_reach.io import check_out
-    from arm_reach.plots import plot_targets
+    from arm_reach.plots import check_format, plot_targets
 
     if args.out is not None:
         check_out(args.out, "--out")
+        check_format(args.out, "--out")
     config = load_config(args.config or "paper", args.set or [])
     physics = load_physics(config.env.arm)
     train, test = target_layout(physics, config.layout)

@@ -13,10 +13,23 @@ import numpy as np  # noqa: E402
 from arm_reach.io import atomic_write_bytes  # noqa: E402
 
 
+def _format(path: Path) -> str:
+    return Path(path).suffix.lstrip(".").lower() or "png"
+
+
+def check_format(path: Path | str, flag: str) -> None:
+    """A figure path whose ending matplotlib can write (none: PNG), or one error naming them."""
+    from matplotlib.backend_bases import FigureCanvasBase
+    kinds = sorted(FigureCanvasBase.get_supported_filetypes())
+    if _format(Path(path)) not in kinds:
+        raise ValueError(f"{flag}: a figure's file name ends in one of {kinds}, got "
+                         f"{str(path)!r}")
+
+
 def save_figure(fig, path: Path) -> None:
     import io
     buf = io.BytesIO()
-    fig.savefig(buf, format=Path(path).suffix.lstrip(".") or "png", dpi=120, bbox_inches="tight")
+    fig.savefig(buf, format=_format(path), dpi=120, bbox_inches="tight")
     plt.close(fig)
     atomic_write_bytes(Path(path), buf.getvalue())
 

@@ -39,6 +39,8 @@ def case(tmp_path):
     lost.mkdir()
     (lost / "config.yaml").write_text(dump_config(load_config("smoke")))
     (lost / "stories.csv").write_text("story,steps\n1,10\n2,10\n")
+    (lost / "recordings").mkdir()
+    (lost / "recordings" / "story_0001.npz").write_bytes(b"PK\x03\x04 cut short")
     # a run whose checkpoint.pt is an agent file, not a resume checkpoint
     wrong = src / "agent_as_checkpoint"
     wrong.mkdir()
@@ -110,6 +112,10 @@ CASES = [  # (argv, exit code, what the message must name)
     (["video", "arm_2dof_simplification", "--targets", "1", "--camera", "nope", "--out",
       "{tmp}/v.mp4"], None, "--camera: no camera 'nope' in the model; allowed are ['top'"),
     (["layout", "smoke", "--out", "{in}"], 2, "--out: {in} is a directory"),
+    (["layout", "smoke", "--out", "{tmp}/fig.txt"], 2,
+     "--out: a figure's file name ends in one of ["),
+    (["video", "{in}/lost_checkpoint", "--curriculum", "--story", "1", "--out", "{tmp}/v.mp4"],
+     None, "story_0001.npz: not a readable recording"),
     (["train", "smoke", "--out", ""], 2, "--out: an empty path; give a folder"),
     (["evaluate", "arm_2dof_simplification", "--out", " "], 2, "--out: an empty path"),
     (["video", "arm_2dof_simplification", "--out", ""], 2, "--out: an empty path"),
