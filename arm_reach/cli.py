@@ -357,8 +357,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"arm-reach {args.command}: error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except MemoryError as e:  # numpy's says how much was asked for
-        print(f"arm-reach {args.command}: error: out of memory: {e}; memory.capacity sets the "
-              "size of a run's two replay memories", file=sys.stderr)
+        hint = ("; memory.capacity sets the size of a run's two replay memories"
+                if args.command in ("train", "compare") else "")
+        print(f"arm-reach {args.command}: error: out of memory: {e}{hint}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except NonFiniteLossError as e:
         print(f"arm-reach {args.command}: training stopped: {e}; the last good checkpoint "

@@ -61,7 +61,7 @@ def check_existing(todo: list[Member], out: Path) -> None:
     (but for its seed and condition): rerunning skips a finished member and resumes a killed
     one, and the report compares every run in the folder, so a changed command would
     otherwise report the old runs as the new, or set runs of two configs side by side."""
-    from arm_reach.config import differences
+    from arm_reach.config import as_overrides, describe, differences
     from arm_reach.report import run_name
     from arm_reach.training.run import load_run_config
     if not todo or not out.is_dir():
@@ -69,13 +69,16 @@ def check_existing(todo: list[Member], out: Path) -> None:
     own = ("seed", "curriculum.condition")
     for d in sorted(out.iterdir()):
         if run_name(d.name) and (d / "config.yaml").is_file():
-            changed = [c for c in differences(load_run_config(d), todo[0].config)
-                       if c.split(":")[0] not in own]
+            changed = {k: v for k, v in differences(load_run_config(d), todo[0].config).items()
+                       if k not in own}
             if changed:
+                first = dict([next(iter(changed.items()))])
                 more = f"; and {len(changed) - 1} more" if len(changed) > 1 else ""
-                raise ConfigError(f"--out: {d} was run with another config "
-                                  f"({changed[0]}{more}); give a new --out, or rerun the "
-                                  "command it was made with")
+                hint = (f", or add what it was run with: "
+                        f"{as_overrides({k: a for k, (a, _) in changed.items()})}"
+                        if len(changed) <= 3 else "")
+                raise ConfigError(f"--out: {d} was run with another config ({describe(first)}"
+                                  f"{more}); give a new --out{hint}")
 
 
 def run_member(member: Member, out: Path) -> str:

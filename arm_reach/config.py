@@ -9,6 +9,7 @@ naming the dotted key and what is allowed.
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import re
 import types
@@ -391,16 +392,26 @@ def to_dict(config: Any) -> dict:
     return plain(dataclasses.asdict(config))
 
 
-def differences(there: Config, here: Config) -> list[str]:
-    """Where two configs differ, key by key: "agent.tau: 0.001 there, 0.5 here"."""
+def differences(there: Config, here: Config) -> dict[str, tuple[Any, Any]]:
+    """Where two configs differ: {"agent.tau": (0.001, 0.5)}, key by key, in key order."""
     def flat(d: dict, prefix: str = "") -> dict:
         out = {}
         for k, v in d.items():
             out.update(flat(v, f"{prefix}{k}.") if isinstance(v, dict) else {prefix + k: v})
         return out
     a, b = flat(to_dict(there)), flat(to_dict(here))
-    return [f"{k}: {a.get(k)!r} there, {b.get(k)!r} here" for k in sorted(a.keys() | b.keys())
-            if a.get(k) != b.get(k)]
+    return {k: (a.get(k), b.get(k)) for k in sorted(a.keys() | b.keys()) if a.get(k) != b.get(k)}
+
+
+def describe(changed: dict[str, tuple[Any, Any]]) -> str:
+    """"agent.tau: 0.001 there, 0.5 here; ..." for `differences`."""
+    return "; ".join(f"{k}: {a!r} there, {b!r} here" for k, (a, b) in changed.items())
+
+
+def as_overrides(values: dict[str, Any]) -> str:
+    """The `--set` flags that give these values: "--set agent.update=torch ..."."""
+    return " ".join(f"--set {k}={json.dumps(list(v) if isinstance(v, tuple) else v)}"
+                    if not isinstance(v, str) else f"--set {k}={v}" for k, v in values.items())
 
 
 def dump_config(config: Config) -> str:

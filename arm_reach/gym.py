@@ -38,8 +38,9 @@ class ArmReachEnv(gymnasium.Env):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode: allowed here are {self.metadata['render_modes']} "
                              f"(MUJOCO_GL={_gl_backend()}), got {render_mode!r}")
-        overrides = [f"env.{k}={json.dumps(v)}" for k, v in (("arm", arm), ("max_steps", max_steps))
-                     if v is not None]
+        overrides = [f"env.{k}={json.dumps(v.item() if isinstance(v, np.generic) else v)}"
+                     for k, v in (("arm", None if arm is None else str(arm)),
+                                  ("max_steps", max_steps)) if v is not None]
         cfg = load_config(config, overrides)
         env_cfg = cfg.env
         if target is not None and targets is not None:

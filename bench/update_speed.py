@@ -37,14 +37,17 @@ def random_batches(members: int) -> list[Batch]:
             for _ in range(8)]
 
 
-def trained(run: Path, members: int) -> tuple[list[dict], list[Batch]]:
-    """The first `members` checkpoints under `run` (sorted by folder name), and 8 mini-batches
-    of 64 from each one's main memory."""
+def trained(run: Path, members: int, hidden: tuple[int, ...]) -> tuple[list[dict], list[Batch]]:
+    """The first `members` checkpoints under `run` (sorted by folder name: a comparison's
+    baseline members first), and 8 mini-batches of 64 from each one's main memory."""
     paths = sorted(run.glob("*/checkpoint.pt"))[:members]
     if len(paths) < members:
         raise SystemExit(f"--run: {run} has {len(paths)} member checkpoints, --members asks "
                          f"for {members}")
     cks = [torch.load(p, map_location="cpu", weights_only=False) for p in paths]
+    have = tuple(w.shape[-1] for w in cks[0]["agent"]["actor"][:len(hidden)])
+    if len(cks[0]["agent"]["actor"]) != 2 * (len(hidden) + 1) or have != hidden:
+        raise SystemExit(f"--hidden: {run}'s networks have other hidden layers than {list(hidden)}")
     rng = np.random.default_rng(0)
     batches = []
     for _ in range(8):
@@ -60,7 +63,7 @@ def per_member(members: int, hidden: tuple[int, ...], update: str, seconds: floa
     if run is None:
         states, batches, obs_dim = None, random_batches(members), 8
     else:
-        states, batches = trained(run, members)
+        states, batches = trained(run, members, hidden)
         obs_dim = batches[0].obs.shape[-1]
     agent = DDPG(obs_dim, batches[0].action.shape[-1], AgentConfig(hidden=hidden, update=update),
                  seed=list(range(members)))

@@ -46,6 +46,7 @@ def test_compare_local_then_rerun_skips_and_report(tmp_path, capsys):
                  "--set", "agent.tau=0.5"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "agent.tau: 0.001 there, 0.5 here" in err, err
+    assert err.endswith("give a new --out, or add what it was run with: --set agent.tau=0.001")
     # and so are new members beside runs of another config, which the report would set
     # side by side
     assert main(["compare", "smoke", "--seeds", "1", "--first-seed", "5", "--out", str(out),

@@ -408,11 +408,14 @@ static inline unsigned long flush_subnormals(void) {
 #endif
 }
 
+/* the caller's flush bits back; exception flags the update raised stay raised */
 static inline void restore_mode(unsigned long mode) {
 #if defined(__SSE__)
-    _mm_setcsr((unsigned int)mode);
+    _mm_setcsr((_mm_getcsr() & ~0x8040u) | ((unsigned int)mode & 0x8040u));
 #elif defined(__aarch64__)
-    __asm__ volatile("msr fpcr, %0" ::"r"(mode));
+    unsigned long now;
+    __asm__ volatile("mrs %0, fpcr" : "=r"(now));
+    __asm__ volatile("msr fpcr, %0" ::"r"((now & ~(1ul << 24)) | (mode & (1ul << 24))));
 #else
     (void)mode;
 #endif

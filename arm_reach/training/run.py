@@ -32,6 +32,7 @@ from arm_reach.agents.ddpg import MemberView, check_update, save_agent
 from arm_reach.config import (
     Config,
     ConfigError,
+    describe,
     differences,
     dump_config,
     from_dict,
@@ -186,7 +187,7 @@ def run_member(learner: Learner, run_dir: Path, resume: bool = False,
         changed = differences(load_run_config(run_dir), config)
         if changed:
             raise ConfigError(f"{run_dir}/config.yaml differs from the config given to resume "
-                              f"({'; '.join(changed)})")
+                              f"({describe(changed)})")
         if (run_dir / "agent.pt").is_file():
             log.info("%s is finished; nothing to resume", run_dir)
             return run_dir
