@@ -208,13 +208,15 @@ def run_member(learner: Learner, run_dir: Path, resume: bool = False,
             final = state.get("final_eval", {})
             episodes, stories = (_kept(run_dir / name, start)
                                  for name in ("episodes.csv", "stories.csv"))
-        elif (run_dir / "stories.csv").is_file() and len(read_csv(run_dir / "stories.csv")) > 1:
+        else:
             # only a kill between the first story's stories.csv and its checkpoint leaves a
             # story without checkpoint.pt; more means the file was removed
-            raise ValueError(f"{ckpt}: missing, but {run_dir}/stories.csv holds "
-                             f"{len(read_csv(run_dir / 'stories.csv'))} stories; resuming would "
-                             "redo them from story 1. Put checkpoint.pt back, or train a new run "
-                             "with --out")
+            done = (len(read_csv(run_dir / "stories.csv"))
+                    if (run_dir / "stories.csv").is_file() else 0)
+            if done > 1:
+                raise ValueError(f"{ckpt}: missing, but {run_dir}/stories.csv holds {done} "
+                                 "stories; resuming would redo them from story 1. Put "
+                                 "checkpoint.pt back, or train a new run with --out")
         log.info("resuming %s at story %d", run_dir, start)
     else:
         if run_dir.exists() and not run_dir.is_dir():
