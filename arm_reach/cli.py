@@ -198,9 +198,11 @@ def cmd_compare(args: argparse.Namespace) -> int:
     bars: list = []  # drawn at the first progress report, so that an error before it stands alone
 
     def on_progress(done: int, running: int) -> None:
-        if not bars:
-            bars.append(tqdm(total=total, unit="story", dynamic_ncols=True, disable=args.quiet))
-        bars[0].n = stories_done(out, names)
+        n = stories_done(out, names)
+        if not bars:  # resumed stories are the bar's start, so that its rate is this sitting's
+            bars.append(tqdm(total=total, initial=n, unit="story", dynamic_ncols=True,
+                             disable=args.quiet))
+        bars[0].update(n - bars[0].n)
         bars[0].set_postfix_str(f"runs done {done0 + done}/{len(todo)}, running {running}")
 
     try:

@@ -160,8 +160,9 @@ def compare(todo: list[Member], out: Path, workers: int = 2, backend: str = "loc
         check_update(todo[0].config.agent)  # a C build that cannot be made fails here
     check_existing(todo, out)
     if todo:
-        from arm_reach.env import load_physics
-        load_physics(todo[0].config.env.arm)  # an arm that cannot be loaded fails here
+        from arm_reach.training.run import check_sizes
+        for m in todo:  # an arm that cannot be loaded, or a target too large, fails here
+            check_sizes(m.config)
     out.mkdir(parents=True, exist_ok=True)
     t = time.perf_counter()
     todo = [m for m in todo if m.status(out) != "done"]

@@ -139,6 +139,14 @@ CASES = [  # (argv, exit code, what the message must name)
      "--set seed: compare sets it for each member; use --first-seed and --seeds"),
     (["compare", "smoke", "--out", "{tmp}/cmp", "--set", "curriculum.condition=baseline"], 2,
      "--set curriculum.condition: compare sets it for each member; use --conditions"),
+    # a target so large that no episode could start outside it: refused before mkdir
+    (["train", "smoke", "--out", "{tmp}/run", "--set", "curriculum.s_max=0.5"], 2,
+     "curriculum.s_max: 0.5 m covers the whole workspace around the target at"),
+    (["train", "smoke", "--out", "{tmp}/run", "--set", "curriculum.condition=baseline",
+      "--set", "curriculum.s_min=0.45", "--set", "curriculum.s_max=0.5"], 2,
+     "curriculum.s_min: 0.45 m covers the whole workspace"),
+    (["compare", "smoke", "--out", "{tmp}/cmp", "--set", "curriculum.s_max=0.5"], 2,
+     "curriculum.s_max: 0.5 m covers the whole workspace"),
     # configs that are not what a config file holds
     (["train", "{in}/base5.yaml", "--out", "{tmp}/run"], 2,
      "base5.yaml: base: expected the name or path of one config, got 5"),

@@ -9,16 +9,22 @@ os.environ.setdefault("MUJOCO_GL", "disable")  # physics needs no OpenGL; render
 
 import numpy as np
 
-from arm_reach.config import EnvConfig, LayoutConfig
+from arm_reach.config import ConfigError, EnvConfig, LayoutConfig
 from arm_reach.env.layout import target_set
 from arm_reach.env.physics import ArmPhysics
-from arm_reach.env.task import ReachEnvironment, ReachTask, target_features
+from arm_reach.env.task import (
+    MAX_START_DRAWS,
+    ReachEnvironment,
+    ReachTask,
+    draw_start,
+    target_features,
+)
 from arm_reach.resources import resolve_arm
 
 CONTROL_TIMESTEP = 0.01  # seconds per agent step (SPEC section 2)
 
 __all__ = ["ArmPhysics", "ReachEnvironment", "ReachTask", "load_physics", "make_env",
-           "target_features", "target_layout"]
+           "check_target_size", "target_features", "target_layout"]
 
 
 def load_physics(arm: str | Path) -> ArmPhysics:
@@ -65,3 +71,17 @@ def target_layout(physics: ArmPhysics, layout: LayoutConfig) -> tuple[np.ndarray
                                  f"targets lie in its plane; allowed is [0.0], got {elevations}")
     reach, base = physics.reach, physics.base_position()
     return target_set(layout.train, reach, base), target_set(layout.test, reach, base)
+
+
+def check_target_size(physics: ArmPhysics, targets: np.ndarray, size: float, field: str) -> None:
+    """Refuse a radius `size` (config key `field`) at which some target covers the whole
+    workspace, so that no start pose lies outside it; draws on a stream of its own."""
+    random = np.random.RandomState(0)
+    for target in targets:
+        physics.set_target(np.asarray(target, float), float(size))
+        if not draw_start(physics, random):
+            raise ConfigError(
+                f"{field}: {size} m covers the whole workspace around the target at "
+                f"{np.round(target, 3).tolist()} (the arm reaches {physics.reach:.3f} m): no start "
+                f"pose outside it in {MAX_START_DRAWS} draws; allowed is a radius that leaves "
+                "the fingertip room to start outside the target")

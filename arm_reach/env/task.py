@@ -36,6 +36,17 @@ def joint_features(q: np.ndarray) -> np.ndarray:
 MAX_START_DRAWS = 1000  # start poses drawn before a too-large target is refused
 
 
+def draw_start(physics: ArmPhysics, random: np.random.RandomState) -> bool:
+    """Put the arm at rest at a uniform random pose outside the target that `physics` holds;
+    False if all MAX_START_DRAWS draws started inside it."""
+    ranges = physics.joint_ranges()
+    for _ in range(MAX_START_DRAWS):
+        physics.set_pose(random.uniform(ranges[:, 0], ranges[:, 1]))
+        if not physics.reached():
+            return True
+    return False
+
+
 class ReachTask(base.Task):
     """Reach a target whose position and radius are plain attributes applied at `reset()`.
 
@@ -62,12 +73,7 @@ class ReachTask(base.Task):
 
     def initialize_episode(self, physics: ArmPhysics) -> None:
         physics.set_target(np.asarray(self.target_position, float), float(self.target_size))
-        ranges = physics.joint_ranges()
-        for _ in range(MAX_START_DRAWS):
-            physics.set_pose(self.random.uniform(ranges[:, 0], ranges[:, 1]))
-            if not physics.reached():
-                break
-        else:
+        if not draw_start(physics, self.random):
             raise ValueError(f"target_size {self.target_size} at {self.target_position}: the "
                              f"fingertip started inside the target in {MAX_START_DRAWS} draws; "
                              "the target covers (nearly) the whole workspace (curriculum.s_min "

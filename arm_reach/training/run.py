@@ -8,11 +8,11 @@ run_dir/
   checkpoint.pt        everything needed to resume after the last finished story
   checkpoints/story_NNNN.pt   the agent after each story
   recordings/story_NNNN.npz   joint trajectories of recorded episodes (config `recording`)
+  agent.pt             the final agent (written when the run is complete)
+  metrics.json         the final evaluation
 
 Stories are numbered from 1 wherever a person reads them: the CSVs, the file names, the
 progress lines, the figures, `recording.stories` and `arm-reach video --story`.
-  agent.pt             the final agent (written when the run is complete)
-  metrics.json         the final evaluation
 """
 
 from __future__ import annotations
@@ -39,7 +39,7 @@ from arm_reach.config import (
     read_yaml,
     yaml_problem,
 )
-from arm_reach.env import make_env, target_layout
+from arm_reach.env import check_target_size, load_physics, make_env, target_layout
 from arm_reach.errors import RunExistsError
 from arm_reach.io import atomic_torch_save, atomic_write_text, read_csv, write_csv
 from arm_reach.memory import MemoryBank, ReplayMemory
@@ -97,6 +97,20 @@ def story_order(config: Config, n_targets: int) -> np.ndarray:
     """Training targets in the run's shuffled order, cut to `story.count`."""
     order = np.random.default_rng(_seeds(config.seed)["order"]).permutation(n_targets)
     return order[: config.story.count or n_targets]
+
+
+def check_sizes(config: Config) -> None:
+    """Refuse, before anything is written, a target radius at which the run's first episode
+    would find no start pose: the largest the curriculum sets on its training targets, and
+    S_min on the test targets."""
+    physics = load_physics(config.env.arm)
+    train, test = target_layout(physics, config.layout)
+    c = config.curriculum
+    largest = ("curriculum.s_min", c.s_min) if c.condition == "baseline" else ("curriculum.s_max",
+                                                                               c.s_max)
+    check_target_size(physics, train[story_order(config, len(train))], largest[1], largest[0])
+    if config.evaluation.every and config.evaluation.test:
+        check_target_size(physics, test, c.s_min, "curriculum.s_min")
 
 
 def _state(learner: Learner, next_story: int, wall_s: float) -> dict:
@@ -224,6 +238,7 @@ def run_member(learner: Learner, run_dir: Path, resume: bool = False,
                                  "new or empty folder")
         if run_dir.exists() and any(run_dir.iterdir()):
             raise RunExistsError(f"{run_dir} exists and is not empty; use --resume to continue it")
+        check_sizes(config)
         run_dir.mkdir(parents=True, exist_ok=True)
         atomic_write_text(run_dir / "config.yaml", dump_config(config))
 
