@@ -156,7 +156,12 @@ class AgentConfig:
                          lo=1)
     sigma_start: float = _f(0.3, "exploration noise half-width at the first episode", lo=0)
     sigma_end: float = _f(0.05, "exploration noise half-width after sigma_episodes", lo=0)
-    sigma_episodes: int = _f(300, "episodes of the run over which sigma falls linearly", lo=1)
+    sigma_episodes: int = _f(300, "episodes over which sigma falls linearly (see "
+                             "sigma_schedule)", lo=1)
+    sigma_schedule: Literal["run", "story"] = _f(
+        "run", "run: sigma falls over the first sigma_episodes episodes of the run, then stays "
+        "(SPEC section 7); story: a variant, it falls anew in every story, counting the story's "
+        "episodes (the paper's \"over 300 epochs\" read per story)")
     device: str = _f("cpu", "torch device: cpu or cuda")
     compile: bool = _f(True, "where the update runs in torch (see update): compile it with "
                        "torch.compile (a one-off cost of seconds; several times faster); false "

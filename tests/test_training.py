@@ -81,7 +81,28 @@ def test_exploration_schedule():
     learner = build_learner(load_config("smoke", ["agent.sigma_episodes=300"]))
     for done, sigma in ((0, 0.3), (150, 0.175), (300, 0.05), (1000, 0.05)):
         learner.episodes_done = done
-        assert learner.sigma() == pytest.approx(sigma)
+        assert learner.sigma(story_episodes=0) == pytest.approx(sigma)  # the run's count
+    story = build_learner(load_config("smoke", ["agent.sigma_episodes=300",
+                                                "agent.sigma_schedule=story"]))
+    story.episodes_done = 1000
+    for done, sigma in ((0, 0.3), (150, 0.175), (300, 0.05), (1000, 0.05)):
+        assert story.sigma(story_episodes=done) == pytest.approx(sigma)  # the story's count
+
+
+def test_a_story_schedule_restarts_the_noise_in_every_story(tmp_path):
+    out = tmp_path / "run"
+    assert main(["train", "smoke", "--out", str(out), "-q", "--set", "agent.sigma_episodes=5",
+                 "--set", "agent.sigma_schedule=story"]) == 0
+    eps = read_csv(out / "episodes.csv")
+    by_story = {}
+    for r in eps:
+        by_story.setdefault(int(r["story"]), []).append(float(r["noise"]))
+    assert len(by_story) >= 2
+    for noises in by_story.values():
+        assert noises[0] == pytest.approx(0.3)  # every story starts at sigma_start
+        assert all(a >= b for a, b in zip(noises, noises[1:]))
+        if len(noises) > 5:
+            assert noises[5] == pytest.approx(0.05)
 
 
 def test_train_end_to_end_writes_the_run_directory(tmp_path, capsys):

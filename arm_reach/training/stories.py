@@ -63,10 +63,13 @@ class Learner:
     episodes_done: int = 0  # over the whole run: drives the exploration schedule
     cum_steps: int = 0  # learning steps over the whole run
 
-    def sigma(self) -> float:
-        """Exploration half-width: linear from sigma_start to sigma_end over sigma_episodes."""
+    def sigma(self, story_episodes: int) -> float:
+        """Exploration half-width: linear from sigma_start to sigma_end over sigma_episodes,
+        counted over the run or, with `sigma_schedule: story`, over the story's
+        `story_episodes` episodes so far."""
         a = self.config.agent
-        frac = min(self.episodes_done / a.sigma_episodes, 1.0)
+        done = self.episodes_done if a.sigma_schedule == "run" else story_episodes
+        frac = min(done / a.sigma_episodes, 1.0)
         return a.sigma_start + frac * (a.sigma_end - a.sigma_start)
 
 
@@ -129,7 +132,7 @@ def run_story(learner: Learner, story: int, target: np.ndarray,
     while not controller.done:
         phase = controller.phase
         size = controller.next_size()  # eq. 2: init / grow / shrink / fine-tune
-        noise = learner.sigma()
+        noise = learner.sigma(controller.episode)
         trace = None
         if recording and controller.episode % rec.every == 0:
             trace = EpisodeTrace(target_position=np.array(target, float), target_size=size)
