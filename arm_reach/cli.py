@@ -229,6 +229,21 @@ def cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_export(args: argparse.Namespace) -> int:
+    from arm_reach.export import export
+    out = Path(args.comparison)
+    if not out.is_dir():
+        raise FileNotFoundError(f"{out}: {'a file' if out.exists() else 'no such folder'}; give "
+                                "a comparison folder (the --out of `arm-reach compare`)")
+    agent = Path(args.out)
+    info = export(out, args.condition, agent, args.member)
+    print(f"{info['member']}: {info['chosen']}")
+    print("final test success: " + ", ".join(f"{k} {v:.2f}"
+                                              for k, v in info["final_test_success"].items()))
+    print(f"written: {agent}, {agent.with_suffix('.yaml')}, {agent.with_suffix('.json')}")
+    return 0
+
+
 def _close_bars() -> None:
     from tqdm import tqdm
     for b in list(getattr(tqdm, "_instances", ())):
@@ -296,6 +311,20 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("out", metavar="OUT_DIR")
     r.add_argument("--figures", help="folder for the PNGs (default: OUT_DIR)")
     r.set_defaults(func=cmd_report)
+
+    x = sub.add_parser("export", help="ship a comparison's median agent of one condition",
+                       description="Copy one finished member of a comparison to an agent file, "
+                       "with its config (.yaml) and final metrics (.json) beside it: by "
+                       "default the member with the median final test success of the "
+                       "condition (the lower middle one for an even count), which needs every "
+                       "run of the condition finished.")
+    x.add_argument("comparison", metavar="OUT_DIR", help="a comparison folder")
+    x.add_argument("--condition", required=True, help="baseline or simplification")
+    x.add_argument("--member", metavar="NAME", help="ship this member (e.g. baseline_seed3) "
+                   "instead of the median one")
+    x.add_argument("--out", required=True, help="agent file to write, e.g. "
+                   "agents/arm_2dof_baseline.pt")
+    x.set_defaults(func=cmd_export)
 
     v = sub.add_parser("video", help="render rollouts (or a story's curriculum) to MP4",
                        description="Render noise-free rollouts of a trained agent offscreen "

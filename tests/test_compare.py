@@ -1,3 +1,4 @@
+import json
 import os
 import shutil
 import signal
@@ -53,6 +54,34 @@ def test_compare_local_then_rerun_skips_and_report(tmp_path, capsys):
                  "-q", *TINY, "--set", "agent.tau=0.5"]) == 2
     assert "baseline_seed0 was run with another config" in capsys.readouterr().err
     assert {p: p.stat().st_mtime_ns for p in out.rglob("*")} == before
+    # the median member ships as an agent file that evaluate and video take
+    ship = tmp_path / "agents" / "shipped.pt"
+    assert main(["export", str(out), "--condition", "simplification", "--out", str(ship)]) == 0
+    info = json.loads(ship.with_suffix(".json").read_text())
+    tests = info["final_test_success"]
+    assert sorted(tests) == ["simplification_seed0", "simplification_seed1"]
+    lower = min(tests, key=lambda k: (tests[k], k))  # the lower middle of two
+    assert info["member"] == lower
+    assert ship.read_bytes() == (out / lower / "agent.pt").read_bytes()
+    assert ship.with_suffix(".yaml").read_text() == (out / lower / "config.yaml").read_text()
+    assert main(["evaluate", str(ship), "--out", str(tmp_path / "e.json")]) == 0
+    assert main(["export", str(out), "--condition", "baseline", "--member", "baseline_seed1",
+                 "--out", str(ship)]) == 0
+    assert json.loads(ship.with_suffix(".json").read_text())["member"] == "baseline_seed1"
+    # a condition with a run not finished has no final median; nothing is written
+    partial = tmp_path / "partial"
+    shutil.copytree(out / "baseline_seed0", partial / "baseline_seed0")
+    shutil.copytree(out / "baseline_seed1", partial / "baseline_seed1")
+    (partial / "baseline_seed1" / "agent.pt").unlink()
+    capsys.readouterr()
+    for argv, needle in ((["--condition", "baseline"], "baseline_seed1 (1 stories) not finished"),
+                         (["--condition", "nope"], "--condition: allowed are ['baseline']"),
+                         (["--condition", "baseline", "--member", "baseline_seed1"],
+                          "--member baseline_seed1: not finished")):
+        assert main(["export", str(partial), *argv, "--out", str(tmp_path / "x.pt")]) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and needle in err, err
+    assert not list(tmp_path.glob("x.*"))
 
 
 def test_compare_resumes_a_killed_member(tmp_path):

@@ -1,0 +1,76 @@
+"""Ship a comparison's representative agent: the member of one condition with the median final
+test success (`report.median_run`), or a member named, written as AGENT.pt with AGENT.yaml (its
+config) and AGENT.json (its final metrics, and where and how it was chosen) beside it."""
+
+from __future__ import annotations
+
+import json
+import platform
+import time
+from pathlib import Path
+
+from arm_reach.io import atomic_write_bytes, atomic_write_text
+from arm_reach.report import load_runs, median_run
+
+
+def choose(comparison: Path, condition: str, member: str | None = None) -> tuple[dict, list]:
+    """(the run to ship, every finished run of the condition); the median run needs every run
+    of the condition finished, so that all are taken at the same final story."""
+    runs = load_runs(comparison)
+    if condition not in runs:
+        raise ValueError(f"--condition: allowed are {sorted(runs)} (the conditions in "
+                         f"{comparison}), got {condition!r}")
+    pool = sorted(runs[condition], key=lambda r: r["seed"])
+    if member is not None:
+        names = [r["dir"].name for r in pool]
+        if member not in names:
+            raise ValueError(f"--member: allowed are {names}, got {member!r}")
+        run = pool[names.index(member)]
+        if not run["done"]:
+            raise ValueError(f"--member {member}: not finished ({len(run['stories'])} stories, "
+                             "no agent.pt); only a finished run has a final agent to ship")
+        return run, [r for r in pool if r["done"]]
+    unfinished = [f"{r['dir'].name} ({len(r['stories'])} stories)" for r in pool if not r["done"]]
+    if unfinished:
+        raise ValueError(f"{comparison}: {', '.join(unfinished)} not finished; the median of "
+                         f"the final test success needs every {condition} run finished (or "
+                         "give --member NAME)")
+    lengths = {len(r["stories"]) for r in pool}
+    if len(lengths) > 1:
+        raise ValueError(f"{comparison}: the {condition} runs finished different numbers of "
+                         f"stories ({sorted(lengths)}); give --member NAME")
+    run = median_run(pool, lengths.pop())
+    if run is None:
+        raise ValueError(f"{comparison}: no {condition} run has a test success at its last "
+                         "story (evaluation.test was off); give --member NAME")
+    return run, pool
+
+
+def export(comparison: Path, condition: str, out: Path, member: str | None = None) -> dict:
+    """Write OUT (.pt), OUT.yaml and OUT.json for the chosen run; returns the JSON's content."""
+    from arm_reach.agents import load_agent
+    out = Path(out)
+    if out.suffix != ".pt":
+        raise ValueError(f"--out: an agent file's name ends in .pt, got {out.name!r}")
+    run, pool = choose(Path(comparison), condition, member)
+    agent_file = run["dir"] / "agent.pt"
+    load_agent(agent_file)  # a damaged agent file fails here, before anything is written
+    metrics_file = run["dir"] / "metrics.json"
+    metrics = json.loads(metrics_file.read_text()) if metrics_file.is_file() else {}
+    final = {r["dir"].name: float(r["stories"][-1]["test_success"] or "nan") for r in pool}
+    info = {
+        "comparison": str(Path(comparison).absolute()),
+        "member": run["dir"].name,
+        "chosen": ("named with --member" if member is not None else
+                   f"the median final test success of the {len(pool)} {condition} runs "
+                   "(the lower middle one for an even count)"),
+        "final_test_success": final,
+        "exported": time.strftime("%Y-%m-%d", time.gmtime()),
+        "machine": f"{platform.machine()}, {platform.system()}",
+        **metrics,
+    }
+    text = json.dumps(info, indent=2, allow_nan=True) + "\n"
+    atomic_write_text(out.with_suffix(".yaml"), (run["dir"] / "config.yaml").read_text())
+    atomic_write_text(out.with_suffix(".json"), text)
+    atomic_write_bytes(out, agent_file.read_bytes())  # last: the agent file is what is looked up
+    return info
