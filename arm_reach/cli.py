@@ -6,6 +6,7 @@ import argparse
 import json
 import logging
 import os
+import shutil
 import sys
 from pathlib import Path
 
@@ -24,6 +25,7 @@ def cmd_train(args: argparse.Namespace) -> int:
 
     from arm_reach.config import load_config
     from arm_reach.env.layout import set_size
+    from arm_reach.errors import NonFiniteLossError
     from arm_reach.io import check_out
     from arm_reach.training.run import load_run_config, story_order, train
 
@@ -33,6 +35,7 @@ def cmd_train(args: argparse.Namespace) -> int:
                              "drop CONFIG, --seed, --set and --out")
         run_dir = Path(args.resume)
         config = load_run_config(run_dir)
+        check_out(run_dir, "--resume", folder=True)
     else:
         overrides = list(args.set or [])
         if args.seed is not None:
@@ -42,7 +45,7 @@ def cmd_train(args: argparse.Namespace) -> int:
                             folder=True)
     n_stories = len(story_order(config, set_size(config.layout.train)))
     done = 0
-    if args.resume and (run_dir / "stories.csv").is_file():
+    if args.resume and (run_dir / "stories.csv").exists():
         from arm_reach.io import read_csv
         done = min(len(read_csv(run_dir / "stories.csv")), n_stories)
     bars: list = []  # drawn at the first episode, so that an error before it stands alone
@@ -73,9 +76,20 @@ def cmd_train(args: argparse.Namespace) -> int:
                      f"solved {bool(r['solved'])}, reliability {_fmt(r['reliability'])}, "
                      f"train {_fmt(r['train_success'])}, test {_fmt(r['test_success'])}")
 
+    fresh = not args.resume and not run_dir.exists()
     try:
         train(config, run_dir, resume=bool(args.resume), on_episode=on_episode,
               on_story=on_story)
+    except NonFiniteLossError as e:
+        if (run_dir / "checkpoint.pt").is_file():
+            raise NonFiniteLossError(f"{e}; the last good checkpoint is kept: resume from the "
+                                     f"story after it with arm-reach train --resume {run_dir}"
+                                     ) from None
+        if fresh and run_dir.is_dir() and {p.name for p in run_dir.iterdir()} <= {"config.yaml"}:
+            shutil.rmtree(run_dir)  # made by this command, and nothing in it but the config
+            raise NonFiniteLossError(f"{e}; no story had finished, so there is nothing to "
+                                     f"resume, and {run_dir} was removed") from None
+        raise
     except KeyboardInterrupt:
         for b in bars:
             b.close()
@@ -133,6 +147,12 @@ def cmd_video(args: argparse.Namespace) -> int:
             raise ValueError(f"--{name.replace('_', '-')}: must be >= 1, got {getattr(args, name)}")
     if args.story is not None and not args.curriculum:
         raise ValueError("--story: only with --curriculum (it picks the recorded story)")
+    if args.curriculum and args.story is None:
+        raise ValueError("--curriculum needs --story K")
+    if args.story is not None and args.story < 1:
+        raise ValueError(f"--story: stories are numbered from 1, got {args.story}")
+    if args.targets is not None and not args.targets.strip():
+        raise ValueError("--targets: empty; allowed are train, test, all, or a number >= 1")
     for name in ("targets", "episodes"):
         if args.curriculum and getattr(args, name) is not None:
             raise ValueError(f"--{name}: not with --curriculum (it renders the episodes "
@@ -141,11 +161,16 @@ def cmd_video(args: argparse.Namespace) -> int:
     if args.out is not None:
         check_out(args.out, "--out")
     check_size(args.size)
+    if args.curriculum:
+        if not (Path(args.source) / "config.yaml").is_file():
+            raise FileNotFoundError(f"{args.source}: not a run directory (no config.yaml); "
+                                    "--curriculum renders a run's recorded episodes")
+    else:
+        from arm_reach.resources import resolve_agent
+        resolve_agent(args.source)  # a missing agent is said before OpenGL is asked for
     probe_gl()  # before MuJoCo loads: a broken OpenGL gives one clear message
     from arm_reach.video import curriculum_video, rollout_video
     if args.curriculum:
-        if args.story is None:
-            raise ValueError("--curriculum needs --story K")
         path, info = curriculum_video(Path(args.source), args.story, args.out, size=args.size,
                                       camera=args.camera, frame_skip=args.frame_skip or 4)
     else:
@@ -223,6 +248,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     if not out.is_dir():
         raise FileNotFoundError(f"{out}: {'a file' if out.exists() else 'no such folder'}; give "
                                 "a comparison folder (the --out of `arm-reach compare`)")
+    check_out(out, "OUT_DIR", folder=True)  # results.md is written there
     if args.figures is not None:
         check_out(args.figures, "--figures", folder=True)
     print(f"report: {report(out, figures=args.figures)}")
@@ -250,8 +276,15 @@ def _close_bars() -> None:
         b.close()
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse's errors on one line, like every other error of the tool (no usage block)."""
+
+    def error(self, message: str):
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}; see {self.prog} --help\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = _Parser(
         prog="arm-reach",
         description="Task simplification for DDPG (Kerzel et al., IJCNN 2018) on MuJoCo arms.")
     p.add_argument("-v", "--verbose", action="store_true", help="log at INFO level")
@@ -361,8 +394,30 @@ _MUJOCO_GL = ("", "1", "disable", "disabled", "egl", "enable", "enabled", "false
               "on", "osmesa", "true")
 
 
+# positional or path arguments that an empty string would silently turn into a default
+_PATHS = {"config": "CONFIG", "resume": "--resume", "agent": "RUN_DIR_OR_AGENT",
+          "source": "RUN_DIR_OR_AGENT", "comparison": "OUT_DIR"}
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    try:
+        args, extra = parser.parse_known_args(argv)
+        if extra:  # said by the command's own parser, so that the message names the command
+            sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+            sub.choices[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
+    except SystemExit as e:  # --help, or a command line argparse refused (said already)
+        return e.code if isinstance(e.code, int) else EXIT_BAD_INPUT
+    for name, flag in _PATHS.items():
+        value = getattr(args, name, None)
+        if value is not None and not str(value).strip():
+            print(f"arm-reach {args.command}: error: {flag}: an empty string; give a path or "
+                  "a name (see --help)", file=sys.stderr)
+            return EXIT_BAD_INPUT
+    if args.command == "report" and not args.out.strip():
+        print("arm-reach report: error: OUT_DIR: an empty path; give a comparison folder",
+              file=sys.stderr)
+        return EXIT_BAD_INPUT
     gl = os.environ.get("MUJOCO_GL")
     if gl is not None and gl.lower().strip() not in _MUJOCO_GL:
         print(f"arm-reach {args.command}: error: MUJOCO_GL={gl!r}: allowed are "
@@ -387,14 +442,17 @@ def main(argv: list[str] | None = None) -> int:
     except (ConfigError, FileNotFoundError, RunExistsError, ValueError) as e:
         print(f"arm-reach {args.command}: error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except OSError as e:  # a file that cannot be read or written: permissions, a folder
+        where = f"{e.filename}: " if e.filename else ""
+        print(f"arm-reach {args.command}: error: {where}{e.strerror or e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     except MemoryError as e:  # numpy's says how much was asked for
         hint = ("; memory.capacity sets the size of a run's two replay memories"
                 if args.command in ("train", "compare") else "")
         print(f"arm-reach {args.command}: error: out of memory: {e}{hint}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except NonFiniteLossError as e:
-        print(f"arm-reach {args.command}: training stopped: {e}; the last good checkpoint "
-              "is kept", file=sys.stderr)
+        print(f"arm-reach {args.command}: training stopped: {e}", file=sys.stderr)
         return 3
     except RuntimeError as e:
         if "MUJOCO_GL" not in str(e):

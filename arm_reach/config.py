@@ -43,6 +43,22 @@ _EXP_FLOAT = r"^[-+]?[0-9][0-9_]*(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"  # 1e-3, 2.5E6
 _Loader.add_implicit_resolver(_FLOAT, re.compile(_EXP_FLOAT), list("-+0123456789"))
 
 
+def _mapping(loader: _Loader, node: yaml.MappingNode) -> dict:
+    """A mapping that refuses a key given twice (PyYAML keeps the last one silently)."""
+    seen: set = set()
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=True)
+        if key in seen:
+            mark = key_node.start_mark
+            raise yaml.constructor.ConstructorError(
+                None, None, f"the key {key!r} is given twice in one mapping", mark)
+        seen.add(key)
+    return loader.construct_mapping(node, deep=True)
+
+
+_Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _mapping)
+
+
 def read_yaml(text: str) -> Any:
     """Parse config YAML (see `_Loader`)."""
     return yaml.load(text, Loader=_Loader)
@@ -68,8 +84,10 @@ def _f(default: Any, help: str, lo: float | None = None, hi: float | None = None
 class EnvConfig:
     arm: str = _f("arm_2dof", "arm name in assets/ or a path to an MJCF file")
     max_steps: int = _f(800, "steps before an episode is truncated (time limit)", lo=1)
-    success_reward: float = _f(10.0, "reward on reaching the target (terminal)")
-    step_penalty: float = _f(0.001, "cost of every other step (reward -step_penalty)", lo=0)
+    success_reward: float = _f(10.0, "reward on reaching the target (terminal)", lo=-1e6,
+                               hi=1e6)
+    step_penalty: float = _f(0.001, "cost of every other step (reward -step_penalty)", lo=0,
+                             hi=1e6)
     action_deg: float = _f(1.0, "servo set-point change per step at |action| = 1, degrees",
                            lo=0, lo_open=True)
     joints: Literal["servo", "kinematic"] = _f(
@@ -84,7 +102,7 @@ class EnvConfig:
 class TargetSetConfig:
     radii: tuple[float, ...] = _f((0.35, 0.5, 0.65, 0.8), "ring radii as fractions of reach",
                                   lo=0, hi=1, lo_open=True)
-    azimuths: int = _f(18, "targets per ring, evenly spaced in azimuth", lo=1)
+    azimuths: int = _f(18, "targets per ring, evenly spaced in azimuth", lo=1, hi=3600)
     azimuth_offset_deg: float = _f(0.0, "azimuth of the first target of each ring, degrees")
     elevations_deg: tuple[float, ...] = _f((0.0,), "elevations of the rings (0: the arm's plane)",
                                            lo=-90, hi=90)
@@ -193,7 +211,8 @@ class RecordingConfig:
 class Config:
     seed: int = _f(0, "seed of the run: story order, start poses, noise, weights, sampling",
                    lo=0)
-    torch_threads: int = _f(1, "torch intra-op threads (1 lets runs share cores)", lo=1)
+    torch_threads: int = _f(1, "torch intra-op threads (1 lets runs share cores)", lo=1,
+                            hi=1024)
     env: EnvConfig = field(default_factory=EnvConfig, metadata={"help": "arm and task"})
     layout: LayoutConfig = field(default_factory=LayoutConfig, metadata={"help": "targets"})
     curriculum: CurriculumConfig = field(default_factory=CurriculumConfig,
@@ -227,7 +246,7 @@ class Config:
         if a.update == "native" and a.device != "cpu":
             raise ConfigError(f"agent.update: native runs on the CPU only (agent.device is "
                               f"{a.device!r}); use agent.update: torch")
-        if a.device != "cpu" and not a.device.startswith("cuda"):
+        if a.device != "cpu" and not re.fullmatch(r"cuda(:[0-9]+)?", a.device):
             raise ConfigError(f"agent.device: allowed are 'cpu', 'cuda' or 'cuda:N', "
                               f"got {a.device!r}")
 

@@ -5,20 +5,54 @@
     env = gym.make("ArmReach-v0", arm="arm_2dof", targets="train")           # the layout
 
 Reaching the target is `terminated`; the time limit is `truncated` (it is not terminal).
+Arguments are checked at the call: a bad one is a single-line ValueError or TypeError that
+names it and what is allowed.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import numbers
+import os
 from typing import Any
 
 import gymnasium
 import numpy as np
 from gymnasium import spaces
+from gymnasium.error import ResetNeeded
 
 from arm_reach.config import load_config
-from arm_reach.env import make_env, target_layout
+from arm_reach.env import check_target_size, make_env, target_layout
+
+MAX_SEED = 2**32 - 1  # the task's start-pose stream is a numpy RandomState
+_TOLERANCE = 1e-9  # metres: slack for a target on the edge of the reach or on the plane
+
+
+def _show(value: Any, limit: int = 80) -> str:
+    """`value` for a one-line message: arrays as lists, whitespace folded, long ones cut."""
+    text = " ".join(repr(value.tolist() if isinstance(value, np.ndarray) else value).split())
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
+def _numbers(value: Any) -> np.ndarray | None:
+    """`value` as a float array, or None if it is not (an array of) real numbers; bools,
+    strings, dicts, None and ragged lists are not."""
+    try:
+        a = np.asarray(value)
+    except (TypeError, ValueError):
+        return None
+    return a.astype(float) if a.dtype.kind in "iuf" else None
+
+
+def _check_target_size(target_size: Any) -> float:
+    if isinstance(target_size, (bool, np.bool_)) or not isinstance(target_size, numbers.Real):
+        raise TypeError(f"target_size: must be a finite number > 0 (metres), got "
+                        f"{_show(target_size)}")
+    if not (math.isfinite(target_size) and target_size > 0):
+        raise ValueError(f"target_size: must be a finite number > 0 (metres), got "
+                         f"{_show(target_size)}")
+    return float(target_size)
 
 
 class ArmReachEnv(gymnasium.Env):
@@ -26,42 +60,63 @@ class ArmReachEnv(gymnasium.Env):
     environment offers no render mode, so that Gymnasium's checker does not ask for one."""
     metadata = {"render_modes": ["rgb_array"], "render_fps": 100}
 
-    def __init__(self, arm: str | None = None, target: Any = None, targets: str | None = None,
-                 target_size: float | None = None, config: str | None = None,
-                 max_steps: int | None = None, render_mode: str | None = None):
+    def __init__(self, arm: str | os.PathLike | None = None, target: Any = None,
+                 targets: str | None = None, target_size: float | None = None,
+                 config: str | os.PathLike | dict | None = None, max_steps: int | None = None,
+                 render_mode: str | None = None):
         """`arm` (default arm_2dof) and `max_steps` override the config's env.arm and
-        env.max_steps, checked as `--set` values are; `target` ([x, y] or [x, y, z] in metres)
-        and `targets` ("train", the default, or "test") are exclusive."""
+        env.max_steps, checked as `--set` values are; `target` ([x, y] or [x, y, z] in metres,
+        within the arm's reach of its base; in the plane of a planar arm, which [x, y] puts it
+        in) and `targets` ("train", the default, or "test") are exclusive. `target_size` (a
+        radius in metres; default the config's curriculum.s_min) must leave the fingertip room
+        to start outside every target. `config` is a packaged config name, a YAML path or a
+        dict."""
         from arm_reach.render import _disabled, _gl_backend
         if _disabled(_gl_backend()):
             self.metadata = {**self.metadata, "render_modes": []}
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode: allowed here are {self.metadata['render_modes']} "
                              f"(MUJOCO_GL={_gl_backend()}), got {render_mode!r}")
-        overrides = [f"env.{k}={json.dumps(v.item() if isinstance(v, np.generic) else v)}"
-                     for k, v in (("arm", None if arm is None else str(arm)),
-                                  ("max_steps", max_steps)) if v is not None]
-        cfg = load_config(config, overrides)
-        env_cfg = cfg.env
+        if arm is not None:
+            if not isinstance(arm, (str, os.PathLike)):
+                raise TypeError(f"arm: expected an arm name (e.g. 'arm_2dof') or a path to an "
+                                f"MJCF file, got {_show(arm)}")
+            if not os.fspath(arm).strip():
+                raise ValueError(f"arm: expected an arm name (e.g. 'arm_2dof') or a path to an "
+                                 f"MJCF file, got {_show(arm)}")
+        if config is not None and not isinstance(config, (str, os.PathLike, dict)):
+            raise TypeError(f"config: expected a packaged config name (e.g. 'smoke'), a path to "
+                            f"a YAML file or a dict, got {_show(config)}")
         if target is not None and targets is not None:
             raise ValueError("target and targets: give one (a fixed target, or the layout's "
                              "'train' or 'test' targets), got both")
-        if targets not in (None, "train", "test"):
-            raise ValueError(f"targets: allowed are 'train', 'test', got {targets!r}")
-        if target_size is not None and not (math.isfinite(target_size) and target_size > 0):
-            raise ValueError(f"target_size: must be a finite number > 0 (metres), got "
-                             f"{target_size!r}")
+        if targets is not None and (not isinstance(targets, str)
+                                    or targets not in ("train", "test")):
+            raise ValueError(f"targets: allowed are 'train', 'test', got {_show(targets)}")
+        size = None if target_size is None else _check_target_size(target_size)
+        if target is not None:
+            xyz = _numbers(target)
+            expected = f"target: expected [x, y] or [x, y, z] in metres, got {_show(target)}"
+            if xyz is None:
+                raise TypeError(expected)
+            xyz = xyz.ravel()
+            if xyz.shape not in ((2,), (3,)) or not np.isfinite(xyz).all():
+                raise ValueError(expected)
+        overrides = [f"env.{k}={json.dumps(v.item() if isinstance(v, np.generic) else v)}"
+                     for k, v in (("arm", None if arm is None else os.fspath(arm)),
+                                  ("max_steps", max_steps)) if v is not None]
+        cfg = load_config(config, overrides)
+        env_cfg = cfg.env
         self._env = make_env(env_cfg.arm, seed=0, config=env_cfg)
         physics = self._env.physics
         if target is not None:
-            xyz = np.asarray(target, float).ravel()
-            if xyz.shape not in ((2,), (3,)) or not np.isfinite(xyz).all():
-                raise ValueError(f"target: expected [x, y] or [x, y, z] in metres, got {target!r}")
-            self._targets = np.append(xyz, 0.0)[None, :3] if len(xyz) == 2 else xyz[None]
+            self._targets = self._check_target(physics, xyz)[None]
         else:
             train, test = target_layout(physics, cfg.layout)
             self._targets = test if targets == "test" else train
-        self._size = cfg.curriculum.s_min if target_size is None else float(target_size)
+        self._size = cfg.curriculum.s_min if size is None else size
+        check_target_size(physics, self._targets, self._size,
+                          "curriculum.s_min" if size is None else "target_size")
         n_obs = self._env.observation_spec()["observation"].shape[0]
         n_act = self._env.action_spec().shape[0]
         # sines and cosines lie in [-1, 1]; distance / reach (and size / reach) in [0, inf)
@@ -72,8 +127,40 @@ class ArmReachEnv(gymnasium.Env):
         self.action_space = spaces.Box(-1.0, 1.0, (n_act,), np.float32)
         self.render_mode = render_mode
         self._renderer = None
+        self._needs_reset = True
+
+    @staticmethod
+    def _check_target(physics, xyz: np.ndarray) -> np.ndarray:
+        """[x, y] or [x, y, z] -> [x, y, z], refused off a planar arm's plane or out of reach."""
+        base, reach = physics.base_position(), physics.reach
+        planar = physics.target_frame == "polar"
+        if len(xyz) == 2:  # a planar arm's plane passes through its base
+            xyz = np.append(xyz, base[2] if planar else 0.0)
+        if planar and abs(xyz[2] - base[2]) > _TOLERANCE:
+            raise ValueError(f"target: this arm is planar, so its targets lie in its plane "
+                             f"z = {base[2]:g}; allowed is [x, y] or [x, y, {base[2]:g}], got "
+                             f"{_show(xyz)}")
+        d = float(np.linalg.norm(xyz - base))
+        if d > reach + _TOLERANCE:
+            raise ValueError(f"target: {_show(xyz)} lies {d:.3f} m from the arm's base at "
+                             f"{np.round(base, 3).tolist()}, beyond its reach of {reach:.3f} m; "
+                             f"allowed is a point within {reach:.3f} m of the base")
+        return xyz
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """`seed`: None or an integer in [0, 2**32 - 1]; `options`: none are taken (None or
+        {})."""
+        if seed is not None:
+            if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)):
+                raise TypeError(f"seed: must be None or an integer in [0, 2**32 - 1], got "
+                                f"{_show(seed)}")
+            if not 0 <= seed <= MAX_SEED:
+                raise ValueError(f"seed: must be None or an integer in [0, 2**32 - 1], got "
+                                 f"{_show(seed)}")
+            seed = int(seed)
+        if options is not None and (not isinstance(options, dict) or options):
+            raise ValueError(f"options: this environment takes no reset options; allowed are "
+                             f"None, {{}}, got {_show(options)}")
         super().reset(seed=seed)
         if seed is not None:
             self._env.task.reseed(seed)
@@ -81,12 +168,31 @@ class ArmReachEnv(gymnasium.Env):
         self._env.task.target_position = self._targets[i]
         self._env.task.target_size = self._size
         ts = self._env.reset()
+        self._needs_reset = False
         return ts.observation["observation"].astype(np.float32), {"target_index": i}
 
     def step(self, action):
-        ts = self._env.step(np.asarray(action, float))
+        """`action`: finite numbers, shaped as `action_space.shape`; values outside [-1, 1]
+        are clipped to it (by the task), so 5.0 moves a servo as far as 1.0 does. Call
+        `reset()` first, and again once an episode is terminated or truncated."""
+        if self._needs_reset:
+            raise ResetNeeded("step: call reset() first (before the first step, and after an "
+                              "episode is terminated or truncated)")
+        shape = self.action_space.shape
+        a = _numbers(action)
+        if a is None:
+            raise TypeError(f"action: expected numbers in an array of shape {shape} "
+                            f"(action_space.shape), got {_show(action)}")
+        if a.shape != shape:
+            raise ValueError(f"action: expected shape {shape} (action_space.shape), got shape "
+                             f"{a.shape}: {_show(action)}")
+        if not np.isfinite(a).all():
+            raise ValueError(f"action: must be finite numbers (values outside [-1, 1] are "
+                             f"clipped to it), got {_show(action)}")
+        ts = self._env.step(a)
         terminated = bool(ts.last() and ts.discount == 0.0)
         truncated = bool(ts.last() and not terminated)
+        self._needs_reset = terminated or truncated
         obs = ts.observation["observation"].astype(np.float32)
         return obs, float(ts.reward), terminated, truncated, {"is_success": terminated}
 

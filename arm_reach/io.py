@@ -43,6 +43,8 @@ def check_out(path: Path | str, flag: str, folder: bool = False) -> Path:
     path = Path(path)
     if folder and path.exists() and not path.is_dir():
         raise ValueError(f"{flag}: {path} exists and is a file; give a folder")
+    if folder and path.is_dir() and not os.access(path, os.W_OK | os.X_OK):
+        raise ValueError(f"{flag}: {path} is not writable")
     if not folder and path.is_dir():
         raise ValueError(f"{flag}: {path} is a directory; give the path of a file")
     for parent in path.parents:
@@ -86,8 +88,17 @@ def write_csv(path: Path, columns: list[str], rows: Iterable[dict]) -> None:
 def read_csv(path: Path) -> list[dict]:
     """The rows of a CSV file with a header; a row with more or fewer fields than the header
     (a file cut short or edited by hand) is refused, naming its line."""
-    with open(path, newline="") as f:
-        rows = list(csv.DictReader(f))
+    path = Path(path)
+    if path.is_dir():
+        raise ValueError(f"{path}: a folder, where a CSV file belongs; the run folder is damaged")
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: missing; the run folder is damaged")
+    try:
+        with open(path, newline="") as f:
+            rows = list(csv.DictReader(f))
+    except (UnicodeDecodeError, csv.Error) as e:
+        raise ValueError(f"{path}: not a CSV text file ({type(e).__name__}); the file is "
+                         "damaged") from None
     for line, row in enumerate(rows, start=2):
         if None in row or None in row.values():
             raise ValueError(f"{path}: line {line} has {'more' if None in row else 'fewer'} "

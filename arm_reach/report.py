@@ -40,11 +40,11 @@ def _table(path: Path, columns: dict[str, bool]) -> list[dict]:
     for line, row in enumerate(rows, start=2):
         for c, number in columns.items():
             try:
-                if number and row[c] != "":
-                    float(row[c])
+                if number and row[c] != "" and not math.isfinite(float(row[c])):
+                    raise ValueError
             except ValueError:
                 raise ValueError(f"{path}: line {line}, column {c!r}: {row[c]!r} is not a "
-                                 "number; the file is damaged") from None
+                                 "finite number; the file is damaged") from None
     return rows
 
 
@@ -215,6 +215,28 @@ def _fmt_ci(mean: float, lo: float, hi: float, digits: int = 0) -> str:
     return f"{mean:,.{digits}f} [{lo:,.{digits}f}, {hi:,.{digits}f}]"
 
 
+def _same_config(runs: dict) -> None:
+    """Refuse runs that differ in more than their seed and condition: the report would set
+    them side by side as one comparison."""
+    from arm_reach.config import ConfigError, differences
+    from arm_reach.training.run import load_run_config
+    first = None
+    for r in sorted((r for rs in runs.values() for r in rs), key=lambda r: r["dir"].name):
+        if not (r["dir"] / "config.yaml").is_file():
+            continue
+        config = load_run_config(r["dir"])
+        if first is None:
+            first = (r["dir"].name, config)
+            continue
+        changed = {k: v for k, v in differences(first[1], config).items()
+                   if k not in ("seed", "curriculum.condition")}
+        if changed:
+            key, (a, b) = next(iter(changed.items()))
+            raise ConfigError(f"{r['dir']}: run with another config than {first[0]} ({key}: "
+                              f"{b!r} here, {a!r} there); a comparison folder holds the runs "
+                              "of one config: move the others out")
+
+
 def _rules(runs: dict) -> str:
     """The story end rule and caps, from the runs' resolved configs."""
     from arm_reach.config import ConfigError, read_yaml, yaml_problem
@@ -293,6 +315,7 @@ def report(out: Path, figures: Path | None = None, story_for_fig4: int = 1,
     figures = Path(figures) if figures else out
     runs = load_runs(out)
     rules = _rules(runs)  # reads every run's config: a damaged one stops the report here
+    _same_config(runs)
     rng = np.random.default_rng(seed)
     _plot_target_size(runs, story_for_fig4, figures / "figure4_target_size.png")
     _plot_per_story(runs, "train_success", "success on training targets",

@@ -29,13 +29,40 @@ def asset_names() -> list[str]:
 
 def resolve_arm(arm: str | Path) -> Path:
     """An arm name ("arm_2dof") or a path to an MJCF file -> the MJCF path."""
+    if not str(arm).strip():
+        raise ValueError(f"env.arm: empty; allowed are {asset_names()} or a path to an MJCF "
+                         "file")
     path = Path(arm)
     if path.suffix == ".xml" or path.exists():
+        if path.is_dir():
+            raise ValueError(f"env.arm: {path} is a folder; give an MJCF file, or one of "
+                             f"{asset_names()}")
         if not path.is_file():
-            raise FileNotFoundError(f"MJCF file not found: {path}")
+            raise FileNotFoundError(f"env.arm: MJCF file not found: {path}")
         return path
     candidate = data_dir("assets") / f"{arm}.xml"
     if not candidate.is_file():
         raise ValueError(f"unknown arm {arm!r}: allowed are {asset_names()} "
                          "or a path to an MJCF file")
     return candidate
+
+
+def resolve_agent(source: str | Path) -> Path:
+    """RUN_DIR -> RUN_DIR/agent.pt; a file as it is; a name -> the shipped agents/NAME.pt."""
+    path = Path(source)
+    if path.is_dir():
+        path = path / "agent.pt"
+        if not path.is_file():
+            raise FileNotFoundError(f"{source}: no agent.pt (is the run finished?)")
+        return path
+    if path.is_file():
+        return path
+    try:
+        shipped = data_dir("agents") / f"{path.stem}.pt"
+        names = sorted(p.stem for p in data_dir("agents").glob("*.pt"))
+    except FileNotFoundError:
+        shipped, names = None, []
+    if shipped is not None and shipped.is_file() and len(path.parts) == 1:
+        return shipped
+    raise FileNotFoundError(f"{source}: no such run directory or agent file; "
+                            f"shipped agents are {names}")

@@ -10,8 +10,9 @@ import numpy as np
 from arm_reach.agents import load_agent
 from arm_reach.compare import CONDITIONS
 from arm_reach.env import CONTROL_TIMESTEP, load_physics, make_env, target_layout
+from arm_reach.io import check_out
 from arm_reach.render import check_camera, render_traces, rollout
-from arm_reach.training.evaluate import resolve_agent
+from arm_reach.resources import resolve_agent
 from arm_reach.training.recording import load_traces
 
 
@@ -55,6 +56,7 @@ def rollout_video(source: str, out: Path | None, targets: str = "8", episodes: i
                   frame_skip: int = 1) -> tuple[Path, dict]:
     """Noise-free rollouts at S_min from seeded start poses; returns the path and a summary."""
     agent_path = resolve_agent(source)
+    out = check_out(out or Path("videos") / f"{default_name(agent_path)}.mp4", "--out")
     agent, config = load_agent(agent_path)
     train, test = target_layout(load_physics(config.env.arm), config.layout)
     env = make_env(config.env.arm, seed=seed, config=config.env)
@@ -68,7 +70,6 @@ def rollout_video(source: str, out: Path | None, targets: str = "8", episodes: i
             outcome = f"reached in {len(t.qpos) - 1} steps" if t.success else "not reached"
             t.caption = (f"{kind} target r={np.linalg.norm(target[:2]):.3f} m, "
                          f"episode {k + 1}: {outcome}")
-    out = Path(out) if out else Path("videos") / f"{default_name(agent_path)}.mp4"
     frames = render_traces(env.physics, traces, out, size=size, camera=camera,
                            frame_skip=frame_skip, control_timestep=CONTROL_TIMESTEP)
     return out, {"episodes": len(traces), "reached": sum(t.success for t in traces),
@@ -86,9 +87,9 @@ def curriculum_video(run_dir: Path, story: int, out: Path | None, size: int = 48
         have = sorted(p.stem for p in (run_dir / "recordings").glob("story_*.npz"))
         raise FileNotFoundError(f"{path}: no recording of story {story}; recorded: {have or 'none'}"
                                 " (config: recording.stories, recording.every)")
+    out = check_out(out or Path("videos") / f"{default_name(run_dir / 'agent.pt')}_story{story}"
+                    ".mp4", "--out")
     traces = load_traces(path)
-    out = (Path(out) if out else
-           Path("videos") / f"{default_name(Path(run_dir) / 'agent.pt')}_story{story}.mp4")
     frames = render_traces(load_physics(config.env.arm), traces, out, size=size, camera=camera,
                            frame_skip=frame_skip, control_timestep=CONTROL_TIMESTEP)
     return out, {"episodes": len(traces), "reached": sum(t.success for t in traces),

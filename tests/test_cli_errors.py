@@ -62,6 +62,28 @@ def case(tmp_path):
             (run / "episodes.csv").write_text(eps)
         if config:
             (run / "config.yaml").write_text(config)
+    (src / "not_finite" / "baseline_seed0").mkdir(parents=True)
+    (src / "not_finite" / "baseline_seed0" / "stories.csv").write_text(
+        header + "1,nan,10,1,0.5,0.5,1.0\n")
+    (src / "not_finite" / "baseline_seed0" / "episodes.csv").write_text(episodes)
+    # a comparison folder with runs of two configs
+    for name, over in (("baseline_seed0", []), ("simplification_seed0", ["env.max_steps=50"])):
+        run = src / "mixed" / name
+        run.mkdir(parents=True)
+        (run / "stories.csv").write_text(header + "1,10,10,1,0.5,0.5,1.0\n")
+        (run / "episodes.csv").write_text(episodes)
+        (run / "config.yaml").write_text(dump_config(load_config("smoke", over)))
+    # a run whose stories.csv is a folder
+    odd = src / "csv_folder"
+    (odd / "stories.csv").mkdir(parents=True)
+    (odd / "config.yaml").write_text(dump_config(load_config("smoke")))
+    (src / "dup.yaml").write_text("agent:\n  gamma: 0.9\n  gamma: 0.8\n")
+    # agent files with the right format tag but a damaged or mismatched content
+    import torch
+    agent = torch.load(AGENTS / "arm_2dof_simplification.pt", weights_only=False)
+    torch.save({k: v for k, v in agent.items() if k != "obs_dim"}, src / "no_obs_dim.pt")
+    six = torch.load(AGENTS / "arm_6dof_simplification.pt", weights_only=False)
+    torch.save({**six, "config": agent["config"]}, src / "six_as_two.pt")
     return src
 
 
@@ -147,6 +169,43 @@ CASES = [  # (argv, exit code, what the message must name)
      "curriculum.s_min: 0.45 m covers the whole workspace"),
     (["compare", "smoke", "--out", "{tmp}/cmp", "--set", "curriculum.s_max=0.5"], 2,
      "curriculum.s_max: 0.5 m covers the whole workspace"),
+    # the command line itself: one line, naming the command, no usage block
+    (["train", "smoke", "--seed", "abc"], 2, "argument --seed: invalid int value: 'abc'"),
+    (["train", "smoke", "--bogus"], 2, "unrecognized arguments: --bogus"),
+    (["compare", "smoke", "--backend", "dask"], 2, "argument --backend: invalid choice"),
+    (["train", "--resume", ""], 2, "--resume: an empty string"),
+    (["train", ""], 2, "CONFIG: an empty string"),
+    (["evaluate", " "], 2, "RUN_DIR_OR_AGENT: an empty string"),
+    (["report", ""], 2, "OUT_DIR: an empty path"),
+    (["export", "", "--condition", "baseline", "--out", "{tmp}/a.pt"], 2,
+     "OUT_DIR: an empty string"),
+    (["video", "{in}/no_such_agent.pt", "--out", "{tmp}/v.mp4"], 2,
+     "no such run directory or agent file"),
+    (["video", "{in}/lost_checkpoint", "--curriculum", "--story", "-1", "--out", "{tmp}/v.mp4"],
+     2, "--story: stories are numbered from 1, got -1"),
+    (["video", "{in}/lost_checkpoint", "--curriculum", "--out", "{tmp}/v.mp4"], 2,
+     "--curriculum needs --story K"),
+    (["video", "arm_2dof_simplification", "--targets", "", "--out", "{tmp}/v.mp4"], 2,
+     "--targets: empty"),
+    # values beyond what the run can hold
+    (["layout", "smoke", "--set", "layout.train.azimuths=100000000"], 2,
+     "layout.train.azimuths: must be >= 1 and <= 3600"),
+    (["train", "smoke", "--out", "{tmp}/run", "--set", "agent.device=cuda:x"], 2,
+     "agent.device: allowed are 'cpu', 'cuda' or 'cuda:N', got 'cuda:x'"),
+    (["train", "smoke", "--out", "{tmp}/run", "--set", "env.step_penalty=1e308"], 2,
+     "env.step_penalty: must be >= 0 and <= 1000000.0"),
+    (["train", "{in}/dup.yaml", "--out", "{tmp}/run"], 2,
+     "the key 'gamma' is given twice in one mapping"),
+    (["train", "--resume", "{in}/csv_folder"], 2,
+     "stories.csv: a folder, where a CSV file belongs"),
+    (["report", "{in}/not_finite"], 2, "column 'steps': 'nan' is not a finite number"),
+    (["report", "{in}/mixed"], 2, "simplification_seed0: run with another config than "
+     "baseline_seed0 (env.max_steps: 50 here, 100 there)"),
+    (["evaluate", "{in}/no_obs_dim.pt", "--out", "{tmp}/e.json"], 2,
+     "no_obs_dim.pt: a damaged arm-reach agent (no 'obs_dim')"),
+    (["evaluate", "{in}/six_as_two.pt", "--out", "{tmp}/e.json"], 2,
+     "six_as_two.pt: its networks take 17 observations and give 6 actions, but its config's "
+     "arm 'arm_2dof' has 7 and 2"),
     # configs that are not what a config file holds
     (["train", "{in}/base5.yaml", "--out", "{tmp}/run"], 2,
      "base5.yaml: base: expected the name or path of one config, got 5"),
@@ -165,7 +224,7 @@ CASES = [  # (argv, exit code, what the message must name)
     # a comparison folder with a damaged run
     (["report", "{in}/no_column"], 2, "stories.csv: no column 'cum_steps'"),
     (["report", "{in}/not_number"], 2,
-     "stories.csv: line 2, column 'train_success': 'abc' is not a number"),
+     "stories.csv: line 2, column 'train_success': 'abc' is not a finite number"),
     (["report", "{in}/no_episodes"], 2, "episodes.csv: missing"),
     (["report", "{in}/bad_config"], 2, "config.yaml: not valid YAML (line 2, column 1"),
 ]
@@ -252,6 +311,7 @@ def test_evaluating_a_shipped_agent_writes_to_the_current_folder(tmp_path, monke
     """Never into the package's own agents/ folder (site-packages, for an installed wheel)."""
     import shutil
 
+    from arm_reach import resources
     from arm_reach.config import load_config
     from arm_reach.training import evaluate
     from arm_reach.training.run import train
@@ -259,7 +319,10 @@ def test_evaluating_a_shipped_agent_writes_to_the_current_folder(tmp_path, monke
     shipped = tmp_path / "package" / "agents"
     shipped.mkdir(parents=True)
     shutil.copy(run / "agent.pt", shipped / "tiny.pt")
-    monkeypatch.setattr(evaluate, "data_dir", lambda name: shipped)
+    real = resources.data_dir
+    for module in (evaluate, resources):
+        monkeypatch.setattr(module, "data_dir",
+                            lambda name: shipped if name == "agents" else real(name))
     cwd = tmp_path / "cwd"
     cwd.mkdir()
     monkeypatch.chdir(cwd)
@@ -273,3 +336,15 @@ def test_train_shows_progress_within_a_story(tmp_path, capsys):
     assert main(["train", "smoke", "--out", str(tmp_path / "r"), "--set", "story.count=1"]) == 0
     err = capsys.readouterr().err
     assert "episode" in err and "0/1" in err  # a bar over the story's episodes, and the stories
+
+
+def test_a_run_that_diverges_in_its_first_story_leaves_no_folder_to_trip_over(tmp_path, capsys):
+    """Nothing finished, so nothing to resume: the folder this command made is removed, and
+    the same command (with sane rates) can run again."""
+    out = tmp_path / "run"
+    argv = ["train", "smoke", "--out", str(out), "-q", "--set", "story.count=1"]
+    assert main([*argv, "--set", "agent.actor_lr=1e30", "--set", "agent.critic_lr=1e30"]) == 3
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "non-finite loss" in err, err
+    assert "no story had finished" in err and "was removed" in err
+    assert not out.exists()

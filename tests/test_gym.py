@@ -1,8 +1,10 @@
 import gymnasium as gym
 import numpy as np
 import pytest
+from gymnasium.error import ResetNeeded
 
 import arm_reach.gym  # noqa: F401  (registers ArmReach-v0)
+from arm_reach.gym import ArmReachEnv
 
 
 @pytest.mark.parametrize("kwargs", [{"target": [0.1, 0.05, 0.0]}, {"targets": "train"},
@@ -16,8 +18,9 @@ def test_passes_gymnasium_env_checker(kwargs):
 
 
 def test_reach_terminates_and_time_limit_truncates():
-    env = gym.make("ArmReach-v0", target=[5.0, 0.0, 0.0], max_steps=30)
+    env = gym.make("ArmReach-v0", target=[0.2, 0.0, 0.0], max_steps=30)  # at the reach's edge
     env.reset(seed=0)
+    env.action_space.seed(0)  # 30 random steps that do not reach it
     for _ in range(30):
         _, r, term, trunc, _ = env.step(env.action_space.sample())
         assert r == pytest.approx(-0.001)
@@ -74,3 +77,139 @@ def test_stable_baselines3_ddpg_trains_on_it():
     assert model.num_timesteps == 300
     action, _ = model.predict(env.reset(seed=0)[0], deterministic=True)
     assert env.action_space.contains(action)
+
+
+def one_line(e: pytest.ExceptionInfo) -> str:
+    text = str(e.value)
+    assert len(text.splitlines()) == 1, text
+    return text
+
+
+@pytest.mark.parametrize("kwargs, error, needles", [
+    ({"target": "abc"}, TypeError, ["target: expected [x, y] or [x, y, z] in metres, got 'abc'"]),
+    ({"target": {}}, TypeError, ["target: expected [x, y] or [x, y, z] in metres, got {}"]),
+    ({"target": [0.1, None]}, TypeError, ["target: expected [x, y]"]),
+    ({"target": [[0.1], [0.1, 0.2]]}, TypeError, ["target: expected [x, y]"]),
+    ({"target": [0.1, float("inf")]}, ValueError, ["target: expected [x, y]"]),
+    ({"target": [10, 10]}, ValueError, ["target: [10.0, 10.0, 0.0]", "reach of 0.200 m"]),
+    ({"target": [0.0, -0.2000001]}, ValueError, ["target:", "beyond its reach"]),
+    ({"target": [0.1, 0.05, 0.3]}, ValueError, ["target: this arm is planar", "z = 0"]),
+    ({"target": [0.5, 0.5, 0.3], "config": "arm_6dof"}, ValueError, ["reach of 0.500 m"]),
+    ({"target_size": "0.1"}, TypeError, ["target_size: must be a finite number > 0", "'0.1'"]),
+    ({"target_size": [0.1]}, TypeError, ["target_size: must be a finite number > 0", "[0.1]"]),
+    ({"target_size": True}, TypeError, ["target_size: must be a finite number > 0", "True"]),
+    ({"target": [0.1, 0.05], "config": {"curriculum": {"s_min": 1.0, "s_max": 1.0}}}, ValueError,
+     ["curriculum.s_min: 1.0 m covers the whole workspace"]),
+    ({"target_size": 10}, ValueError, ["target_size: 10.0 m covers the whole workspace"]),
+    ({"target_size": 10, "targets": "test"}, ValueError, ["target_size: 10.0 m covers"]),
+    ({"target_size": 10, "target": [0.1, 0.05]}, ValueError, ["target_size: 10.0 m covers"]),
+    ({"arm": ""}, ValueError, ["arm: expected an arm name", "got ''"]),
+    ({"arm": "  "}, ValueError, ["arm: expected an arm name"]),
+    ({"arm": 5}, TypeError, ["arm: expected an arm name", "got 5"]),
+    ({"config": 5}, TypeError, ["config: expected a packaged config name", "or a dict, got 5"]),
+    ({"targets": np.zeros((2, 3))}, ValueError, ["targets: allowed are 'train', 'test', got"]),
+])
+def test_bad_arguments_name_themselves_at_construction(kwargs, error, needles):
+    with pytest.raises(error) as e:
+        gym.make("ArmReach-v0", **kwargs)
+    text = one_line(e)
+    assert all(needle in text for needle in needles), text
+
+
+@pytest.mark.parametrize("kwargs", [
+    {"target": [0.2, 0.0]},  # on the edge of the reach
+    {"target": np.array([[0.0, -0.2 + 1e-12, 0.0]])},  # within the tolerance, any array shape
+    {"target": [0.1, 0.05, 0.3], "config": "arm_6dof"},  # a spatial arm takes a z
+    {"target_size": np.float32(0.02), "target": (0, 0.15)},
+    {"target_size": 0.05, "arm": "arm_6dof", "targets": "test"},
+])
+def test_good_arguments_are_still_taken(kwargs):
+    env = gym.make("ArmReach-v0", **kwargs)
+    obs, _ = env.reset(seed=0)
+    assert env.observation_space.contains(obs)
+
+
+@pytest.mark.parametrize("action", [[0.0], [0.0, 0.0, 0.0], [[0.0, 0.0]], 0.5, []])
+def test_step_refuses_an_action_of_the_wrong_shape(action):
+    env = ArmReachEnv()
+    env.reset(seed=0)
+    with pytest.raises(ValueError) as e:
+        env.step(action)
+    text = one_line(e)
+    assert text.startswith("action: expected shape (2,) (action_space.shape), got shape"), text
+
+
+@pytest.mark.parametrize("action", [None, "ab", ["0.5", "0.5"], [True, False], [0.0, None],
+                                    {"a": 1}, [[0.0], [0.0, 0.0]], [1j, 0]])
+def test_step_refuses_a_non_numeric_action(action):
+    env = ArmReachEnv()
+    env.reset(seed=0)
+    with pytest.raises(TypeError) as e:
+        env.step(action)
+    assert one_line(e).startswith("action: expected numbers in an array of shape (2,)")
+
+
+@pytest.mark.parametrize("action", [[np.nan, np.nan], [np.inf, 0.0], [0.0, -np.inf]])
+def test_step_refuses_a_non_finite_action(action):
+    env = ArmReachEnv()
+    env.reset(seed=0)
+    with pytest.raises(ValueError) as e:
+        env.step(action)
+    assert one_line(e).startswith("action: must be finite numbers")
+    env.step([0.0, 0.0])  # the refused action left the simulation as it was
+
+
+def test_out_of_range_actions_are_clipped_to_the_action_space():
+    def after(action):
+        env = ArmReachEnv()
+        env.reset(seed=3)
+        return env.step(action)[0], env.unwrapped._env.physics.data.ctrl.copy()
+    big, clipped, small = after([1e9, -5]), after([1, -1]), after([0.5, -0.5])
+    np.testing.assert_array_equal(big[0], clipped[0])
+    np.testing.assert_array_equal(big[1], clipped[1])
+    assert not np.array_equal(big[1], small[1])
+    env = ArmReachEnv()
+    env.reset(seed=3)
+    env.step(np.array([2, -2], np.int64))  # ints are numbers too
+
+
+def test_step_needs_a_reset_first_and_after_the_episode_ends():
+    env = ArmReachEnv(max_steps=2)
+    with pytest.raises(ResetNeeded) as e:
+        env.step([0.0, 0.0])
+    assert "call reset() first" in one_line(e)
+    env.reset(seed=0)
+    assert env.step([0.0, 0.0])[3] is False
+    assert env.step([0.0, 0.0])[3] is True  # truncated
+    with pytest.raises(ResetNeeded) as e:
+        env.step([0.0, 0.0])
+    assert "call reset() first" in one_line(e)
+    env.reset()
+    env.step([0.0, 0.0])
+
+
+@pytest.mark.parametrize("seed, error", [(2**70, ValueError), (2**32, ValueError),
+                                         (-1, ValueError), (1.5, TypeError), ("3", TypeError),
+                                         (True, TypeError), (np.float64(3), TypeError)])
+def test_reset_refuses_a_seed_outside_the_task_streams_range(seed, error):
+    env = ArmReachEnv()
+    with pytest.raises(error) as e:
+        env.reset(seed=seed)
+    assert one_line(e).startswith("seed: must be None or an integer in [0, 2**32 - 1], got")
+
+
+def test_reset_takes_seeds_across_the_whole_range_and_numpy_integers():
+    env = ArmReachEnv()
+    env.reset(seed=2**32 - 1)
+    a, _ = env.reset(seed=np.int64(7))
+    b, _ = env.reset(seed=7)
+    np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("options", [{"target": [0.1, 0.05]}, {"target_size": 0.02}, "x"])
+def test_reset_refuses_options_it_would_ignore(options):
+    env = ArmReachEnv()
+    with pytest.raises(ValueError) as e:
+        env.reset(seed=0, options=options)
+    assert one_line(e).startswith("options: this environment takes no reset options")
+    env.reset(seed=0, options={})

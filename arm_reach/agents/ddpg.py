@@ -17,7 +17,7 @@ import torch
 from arm_reach.agents import losses, native
 from arm_reach.agents.adam import AdamState, adam_step
 from arm_reach.agents.networks import MLP, backward, forward, init_mlp
-from arm_reach.config import AgentConfig, Config, from_dict, to_dict
+from arm_reach.config import AgentConfig, Config, ConfigError, from_dict, to_dict
 from arm_reach.errors import NonFiniteLossError
 from arm_reach.io import atomic_torch_save
 
@@ -225,13 +225,35 @@ def load_agent(path: str | Path, device: str = "cpu") -> tuple[DDPG, Config]:
         raise ValueError(f"{path}: not an arm-reach agent ({type(e).__name__}: {e})") from None
     if not isinstance(data, dict) or data.get("format") != CHECKPOINT_FORMAT:
         raise ValueError(f"{path}: not an arm-reach agent (expected format {CHECKPOINT_FORMAT})")
-    config = from_dict(data["config"])
+    missing = [k for k in ("config", "obs_dim", "action_dim", "agent") if k not in data]
+    if missing or not isinstance(data["config"], dict):
+        what = f"no {missing[0]!r}" if missing else "its config is not a mapping"
+        raise ValueError(f"{path}: a damaged arm-reach agent ({what})")
+    try:
+        config = from_dict(data["config"])
+    except ConfigError as e:
+        raise ConfigError(f"{path}: the agent's config: {e}") from None
     agent_cfg = from_dict({**to_dict(config), "agent": {**to_dict(config.agent),
                                                         "device": device}}).agent
+    _check_arm(path, data["obs_dim"], data["action_dim"], config)
     agent = DDPG(data["obs_dim"], data["action_dim"], agent_cfg)
     try:
         agent.load_state_dict(data["agent"])
     except (KeyError, TypeError) as e:
         raise ValueError(f"{path}: agent state of another format ({type(e).__name__}: {e})"
                          ) from None
+    except ValueError as e:  # networks of another shape
+        raise ValueError(f"{path}: {e}") from None
     return agent, config
+
+
+def _check_arm(path: Path, obs_dim: int, action_dim: int, config: Config) -> None:
+    """Refuse an agent whose networks do not fit the arm its config names (a file of one arm
+    with the config of another)."""
+    from arm_reach.env import make_env
+    env = make_env(config.env.arm, config=config.env)
+    want = (env.observation_spec()["observation"].shape[0], env.action_spec().shape[0])
+    if (obs_dim, action_dim) != want:
+        raise ValueError(f"{path}: its networks take {obs_dim} observations and give "
+                         f"{action_dim} actions, but its config's arm {config.env.arm!r} has "
+                         f"{want[0]} and {want[1]}; the file is damaged or of another arm")

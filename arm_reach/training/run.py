@@ -151,13 +151,19 @@ def load_run_config(run_dir: Path) -> Config:
     except yaml.YAMLError as e:
         raise ConfigError(f"{path}: not valid YAML ({yaml_problem(e)}); the run's config is "
                           "damaged") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"{path}: not a text file in UTF-8; the run's config is damaged"
+                          ) from None
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: the top level must be a mapping; the run's config is damaged")
     agent = data.get("agent")
     if isinstance(agent, dict) and "update" not in agent:
         # written before agent.update existed, when every update ran in torch: it still does
         data = {**data, "agent": {**agent, "update": "torch"}}
-    return from_dict(data)
+    try:
+        return from_dict(data)
+    except ConfigError as e:
+        raise ConfigError(f"{path}: {e}") from None
 
 
 def _json_safe(v):
@@ -226,7 +232,7 @@ def run_member(learner: Learner, run_dir: Path, resume: bool = False,
             # only a kill between the first story's stories.csv and its checkpoint leaves a
             # story without checkpoint.pt; more means the file was removed
             done = (len(read_csv(run_dir / "stories.csv"))
-                    if (run_dir / "stories.csv").is_file() else 0)
+                    if (run_dir / "stories.csv").exists() else 0)
             if done > 1:
                 raise ValueError(f"{ckpt}: missing, but {run_dir}/stories.csv holds {done} "
                                  "stories; resuming would redo them from story 1. Put "
