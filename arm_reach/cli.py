@@ -385,6 +385,9 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--set", action="append", metavar="KEY.SUB=VALUE", help="override a value")
     g.add_argument("--out", help="PNG to draw, e.g. docs/figures/targets_2dof.png")
     g.set_defaults(func=cmd_layout)
+    for command in sub.choices.values():  # -v after the command, too
+        command.add_argument("-v", "--verbose", action="store_true", default=argparse.SUPPRESS,
+                             help="log at INFO level")
     return p
 
 

@@ -236,6 +236,9 @@ class Config:
             raise ConfigError(f"story.count: must be <= the {n_train} training targets of "
                               f"layout.train (or null), got {self.story.count}")
         n_stories = self.story.count or n_train
+        twice = sorted({s for s in self.recording.stories if self.recording.stories.count(s) > 1})
+        if twice:
+            raise ConfigError(f"recording.stories: each story at most once, got {twice} twice")
         late = [s for s in self.recording.stories if s > n_stories]
         if late:
             raise ConfigError(f"recording.stories: stories are 1..{n_stories}, got {late}")

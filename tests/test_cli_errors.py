@@ -194,6 +194,8 @@ CASES = [  # (argv, exit code, what the message must name)
      "agent.device: allowed are 'cpu', 'cuda' or 'cuda:N', got 'cuda:x'"),
     (["train", "smoke", "--out", "{tmp}/run", "--set", "env.step_penalty=1e308"], 2,
      "env.step_penalty: must be >= 0 and <= 1000000.0"),
+    (["train", "smoke", "--out", "{tmp}/run", "--set", "recording.stories=[1,1]"], 2,
+     "recording.stories: each story at most once, got [1] twice"),
     (["train", "{in}/dup.yaml", "--out", "{tmp}/run"], 2,
      "the key 'gamma' is given twice in one mapping"),
     (["train", "--resume", "{in}/csv_folder"], 2,
@@ -348,3 +350,15 @@ def test_a_run_that_diverges_in_its_first_story_leaves_no_folder_to_trip_over(tm
     assert len(err.splitlines()) == 1 and "non-finite loss" in err, err
     assert "no story had finished" in err and "was removed" in err
     assert not out.exists()
+
+
+def test_resuming_after_the_story_count_was_edited_is_refused(tmp_path, capsys):
+    run = tmp_path / "run"
+    assert main(["train", "smoke", "--out", str(run), "-q", "--set", "story.count=2"]) == 0
+    (run / "agent.pt").unlink()  # as if killed before the end
+    config = run / "config.yaml"
+    config.write_text(config.read_text().replace("count: 2", "count: 1"))
+    capsys.readouterr()
+    assert main(["train", "--resume", str(run), "-q", "-v"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert "written after story 2" in err and "gives 1 stories" in err, err

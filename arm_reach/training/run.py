@@ -225,6 +225,10 @@ def run_member(learner: Learner, run_dir: Path, resume: bool = False,
                                  "it is written by train at each story's end") from None
             except ValueError as e:  # networks of another shape
                 raise ValueError(f"{ckpt}: {e}") from None
+            if start > len(order):
+                raise ValueError(f"{ckpt}: written after story {start}, but {run_dir}/"
+                                 f"config.yaml gives {len(order)} stories; was story.count "
+                                 "edited? Put the config back as it was run")
             final = state.get("final_eval", {})
             episodes, stories = (_kept(run_dir / name, start)
                                  for name in ("episodes.csv", "stories.csv"))
