@@ -13,7 +13,7 @@ random ones).
 A row is LABEL=DIR:CONDITION (split at its last "="), or LABEL=DIR:CONDITION+DIR:CONDITION
 to pool the runs of several folders (e.g. a replication on new seeds with the original). Runs
 that have not finished every story are taken at the last story all runs of that row and the
-baseline reached, and the table says which story that is.
+baseline reached (or at --story, if earlier), and the table says which story that is.
 """
 
 from __future__ import annotations
@@ -52,7 +52,12 @@ def main() -> None:
                    help="[LABEL=]DIR:CONDITION of the runs every row is set against")
     p.add_argument("rows", nargs="+", metavar="LABEL=DIR:CONDITION")
     p.add_argument("--seed", type=int, default=0, help="bootstrap and permutation seed")
+    p.add_argument("--story", type=int, help="take every row at this story at the latest (e.g. "
+                   "3, to set quick-protocol variants beside the first stories of a longer run)")
     args = p.parse_args()
+    if args.story is not None and args.story < 1:
+        p.error(f"--story: stories are numbered from 1, got {args.story}")
+    cap = args.story or 10**9
     rng = np.random.default_rng(args.seed)
     ref_label, _, ref_spec = args.baseline.rpartition("=")
     ref_label = ref_label or "baseline"
@@ -63,7 +68,7 @@ def main() -> None:
           "| stories solved | reliability | train success | test success |")
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for label, runs in rows:
-        n = min(len(r["stories"]) for r in runs + base)
+        n = min(cap, *(len(r["stories"]) for r in runs + base))
         cum = np.array([float(r["stories"][n - 1]["cum_steps"]) for r in runs])
         base_cum = np.array([float(r["stories"][n - 1]["cum_steps"]) for r in base])
         ratio = ratio_ci(cum, base_cum, rng)
@@ -80,7 +85,7 @@ def main() -> None:
           f"| more than {ref_label} per run | p (one-sided permutation) |")
     print("| --- | --- | --- | --- | --- |")
     for label, runs in rows[1:]:
-        n = min(len(r["stories"]) for r in runs + base)
+        n = min(cap, *(len(r["stories"]) for r in runs + base))
         a, b = _solved_per_run(runs, n), _solved_per_run(base, n)
         diff = np.array([rng.choice(a, len(a)).mean() - rng.choice(b, len(b)).mean()
                          for _ in range(2000)])
