@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import errno
 import json
 import logging
 import os
-import shutil
 import sys
 from pathlib import Path
 
@@ -35,7 +35,8 @@ def cmd_train(args: argparse.Namespace) -> int:
                              "drop CONFIG, --seed, --set and --out")
         run_dir = Path(args.resume)
         config = load_run_config(run_dir)
-        check_out(run_dir, "--resume", folder=True)
+        if not (run_dir / "agent.pt").is_file():  # a finished run is only read
+            check_out(run_dir, "--resume", folder=True)
     else:
         overrides = list(args.set or [])
         if args.seed is not None:
@@ -76,7 +77,8 @@ def cmd_train(args: argparse.Namespace) -> int:
                      f"solved {bool(r['solved'])}, reliability {_fmt(r['reliability'])}, "
                      f"train {_fmt(r['train_success'])}, test {_fmt(r['test_success'])}")
 
-    fresh = not args.resume and not run_dir.exists()
+    made = not args.resume and not run_dir.exists()  # or empty: then this command fills it
+    emptied = not args.resume and run_dir.is_dir() and not any(run_dir.iterdir())
     try:
         train(config, run_dir, resume=bool(args.resume), on_episode=on_episode,
               on_story=on_story)
@@ -85,10 +87,14 @@ def cmd_train(args: argparse.Namespace) -> int:
             raise NonFiniteLossError(f"{e}; the last good checkpoint is kept: resume from the "
                                      f"story after it with arm-reach train --resume {run_dir}"
                                      ) from None
-        if fresh and run_dir.is_dir() and {p.name for p in run_dir.iterdir()} <= {"config.yaml"}:
-            shutil.rmtree(run_dir)  # made by this command, and nothing in it but the config
+        if (made or emptied) and {p.name for p in run_dir.iterdir()} <= {"config.yaml"}:
+            # nothing in it but the config this command wrote: leave it as it was found
+            (run_dir / "config.yaml").unlink(missing_ok=True)
+            if made:
+                run_dir.rmdir()
             raise NonFiniteLossError(f"{e}; no story had finished, so there is nothing to "
-                                     f"resume, and {run_dir} was removed") from None
+                                     f"resume, and {run_dir} was left as it was found"
+                                     ) from None
         raise
     except KeyboardInterrupt:
         for b in bars:
@@ -241,14 +247,18 @@ def cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_report(args: argparse.Namespace) -> int:
-    from arm_reach.io import check_out
-    from arm_reach.report import report
-    out = Path(args.out)
+def _comparison_dir(path: str) -> Path:
+    out = Path(path)
     if not out.is_dir():
         raise FileNotFoundError(f"{out}: {'a file' if out.exists() else 'no such folder'}; give "
                                 "a comparison folder (the --out of `arm-reach compare`)")
-    check_out(out, "OUT_DIR", folder=True)  # results.md is written there
+    return out
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from arm_reach.io import check_out
+    from arm_reach.report import report
+    out = check_out(_comparison_dir(args.comparison), "OUT_DIR", folder=True)  # results.md
     if args.figures is not None:
         check_out(args.figures, "--figures", folder=True)
     print(f"report: {report(out, figures=args.figures)}")
@@ -257,12 +267,8 @@ def cmd_report(args: argparse.Namespace) -> int:
 
 def cmd_export(args: argparse.Namespace) -> int:
     from arm_reach.export import export
-    out = Path(args.comparison)
-    if not out.is_dir():
-        raise FileNotFoundError(f"{out}: {'a file' if out.exists() else 'no such folder'}; give "
-                                "a comparison folder (the --out of `arm-reach compare`)")
     agent = Path(args.out)
-    info = export(out, args.condition, agent, args.member)
+    info = export(_comparison_dir(args.comparison), args.condition, agent, args.member)
     print(f"{info['member']}: {info['chosen']}")
     print("final test success: " + ", ".join(f"{k} {v:.2f}"
                                               for k, v in info["final_test_success"].items()))
@@ -341,7 +347,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.set_defaults(func=cmd_compare)
 
     r = sub.add_parser("report", help="Figures 4-7 and results.md from a comparison folder")
-    r.add_argument("out", metavar="OUT_DIR")
+    r.add_argument("comparison", metavar="OUT_DIR")
     r.add_argument("--figures", help="folder for the PNGs (default: OUT_DIR)")
     r.set_defaults(func=cmd_report)
 
@@ -397,6 +403,10 @@ _MUJOCO_GL = ("", "1", "disable", "disabled", "egl", "enable", "enabled", "false
               "on", "osmesa", "true")
 
 
+# file errors that are the input's fault (a path that cannot be used), not the machine's
+_BAD_PATH = {errno.EACCES, errno.EPERM, errno.EISDIR, errno.ENOTDIR, errno.EROFS, errno.ENOENT,
+             errno.EEXIST, errno.ENAMETOOLONG}
+
 # positional or path arguments that an empty string would silently turn into a default
 _PATHS = {"config": "CONFIG", "resume": "--resume", "agent": "RUN_DIR_OR_AGENT",
           "source": "RUN_DIR_OR_AGENT", "comparison": "OUT_DIR"}
@@ -417,10 +427,6 @@ def main(argv: list[str] | None = None) -> int:
             print(f"arm-reach {args.command}: error: {flag}: an empty string; give a path or "
                   "a name (see --help)", file=sys.stderr)
             return EXIT_BAD_INPUT
-    if args.command == "report" and not args.out.strip():
-        print("arm-reach report: error: OUT_DIR: an empty path; give a comparison folder",
-              file=sys.stderr)
-        return EXIT_BAD_INPUT
     gl = os.environ.get("MUJOCO_GL")
     if gl is not None and gl.lower().strip() not in _MUJOCO_GL:
         print(f"arm-reach {args.command}: error: MUJOCO_GL={gl!r}: allowed are "
@@ -447,15 +453,20 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_BAD_INPUT
     except OSError as e:  # a file that cannot be read or written: permissions, a folder
         where = f"{e.filename}: " if e.filename else ""
-        print(f"arm-reach {args.command}: error: {where}{e.strerror or e}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        kept = ("; finished stories are kept, and the same command resumes the rest"
+                if args.command in ("train", "compare") else "")
+        print(f"arm-reach {args.command}: error: {where}{e.strerror or e}{kept}",
+              file=sys.stderr)
+        return EXIT_BAD_INPUT if e.errno in _BAD_PATH else 1
     except MemoryError as e:  # numpy's says how much was asked for
         hint = ("; memory.capacity sets the size of a run's two replay memories"
                 if args.command in ("train", "compare") else "")
         print(f"arm-reach {args.command}: error: out of memory: {e}{hint}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except NonFiniteLossError as e:
-        print(f"arm-reach {args.command}: training stopped: {e}", file=sys.stderr)
+        hint = ("; finished runs and stories are kept: fix the config, and give a new --out"
+                if args.command == "compare" else "")
+        print(f"arm-reach {args.command}: training stopped: {e}{hint}", file=sys.stderr)
         return 3
     except RuntimeError as e:
         if "MUJOCO_GL" not in str(e):

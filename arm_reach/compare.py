@@ -61,16 +61,14 @@ def check_existing(todo: list[Member], out: Path) -> None:
     (but for its seed and condition): rerunning skips a finished member and resumes a killed
     one, and the report compares every run in the folder, so a changed command would
     otherwise report the old runs as the new, or set runs of two configs side by side."""
-    from arm_reach.config import as_overrides, describe, differences
+    from arm_reach.config import as_overrides, describe, member_differences
     from arm_reach.report import run_name
     from arm_reach.training.run import load_run_config
     if not todo or not out.is_dir():
         return
-    own = ("seed", "curriculum.condition")
     for d in sorted(out.iterdir()):
         if run_name(d.name) and (d / "config.yaml").is_file():
-            changed = {k: v for k, v in differences(load_run_config(d), todo[0].config).items()
-                       if k not in own}
+            changed = member_differences(load_run_config(d), todo[0].config)
             if changed:
                 first = dict([next(iter(changed.items()))])
                 more = f"; and {len(changed) - 1} more" if len(changed) > 1 else ""
@@ -162,7 +160,8 @@ def compare(todo: list[Member], out: Path, workers: int = 2, backend: str = "loc
     if todo:
         from arm_reach.training.run import check_sizes
         for m in todo:  # an arm that cannot be loaded, or a target too large, fails here
-            check_sizes(m.config)
+            if m.status(out) != "done":
+                check_sizes(m.config)
     out.mkdir(parents=True, exist_ok=True)
     t = time.perf_counter()
     todo = [m for m in todo if m.status(out) != "done"]

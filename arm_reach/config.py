@@ -8,6 +8,7 @@ naming the dotted key and what is allowed.
 
 from __future__ import annotations
 
+import collections.abc
 import dataclasses
 import json
 import math
@@ -47,7 +48,11 @@ def _mapping(loader: _Loader, node: yaml.MappingNode) -> dict:
     """A mapping that refuses a key given twice (PyYAML keeps the last one silently)."""
     seen: set = set()
     for key_node, _ in node.value:
+        if key_node.tag == "tag:yaml.org,2002:merge":  # `<<: *base`, flattened by PyYAML
+            continue
         key = loader.construct_object(key_node, deep=True)
+        if not isinstance(key, collections.abc.Hashable):
+            continue  # construct_mapping says what is wrong with it
         if key in seen:
             mark = key_node.start_mark
             raise yaml.constructor.ConstructorError(
@@ -428,6 +433,13 @@ def differences(there: Config, here: Config) -> dict[str, tuple[Any, Any]]:
         return out
     a, b = flat(to_dict(there)), flat(to_dict(here))
     return {k: (a.get(k), b.get(k)) for k in sorted(a.keys() | b.keys()) if a.get(k) != b.get(k)}
+
+
+def member_differences(there: Config, here: Config) -> dict[str, tuple[Any, Any]]:
+    """`differences` but for what sets one comparison member apart from another: its seed
+    and its condition."""
+    return {k: v for k, v in differences(there, here).items()
+            if k not in ("seed", "curriculum.condition")}
 
 
 def describe(changed: dict[str, tuple[Any, Any]]) -> str:

@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 
 from arm_reach.io import atomic_write_bytes, atomic_write_text
-from arm_reach.report import load_runs, median_run
+from arm_reach.report import load_runs, median_run, run_name
 
 
 def choose(comparison: Path, condition: str, member: str | None = None) -> tuple[dict, list]:
@@ -31,6 +31,10 @@ def choose(comparison: Path, condition: str, member: str | None = None) -> tuple
                              "no agent.pt); only a finished run has a final agent to ship")
         return run, [r for r in pool if r["done"]]
     unfinished = [f"{r['dir'].name} ({len(r['stories'])} stories)" for r in pool if not r["done"]]
+    listed = {r["dir"].name for r in pool}  # a run inside its first story has no rows yet
+    unfinished += [f"{d.name} (0 stories)" for d in sorted(Path(comparison).iterdir())
+                   if run_name(d.name) and d.name.startswith(f"{condition}_seed")
+                   and d.name not in listed and not (d / "agent.pt").is_file()]
     if unfinished:
         raise ValueError(f"{comparison}: {', '.join(unfinished)} not finished; the median of "
                          f"the final test success needs every {condition} run finished (or "

@@ -90,9 +90,9 @@ def read_csv(path: Path) -> list[dict]:
     (a file cut short or edited by hand) is refused, naming its line."""
     path = Path(path)
     if path.is_dir():
-        raise ValueError(f"{path}: a folder, where a CSV file belongs; the run folder is damaged")
+        raise ValueError(f"{path}: a folder, where a CSV file belongs")
     if not path.is_file():
-        raise FileNotFoundError(f"{path}: missing; the run folder is damaged")
+        raise FileNotFoundError(f"{path}: missing")
     try:
         with open(path, newline="") as f:
             rows = list(csv.DictReader(f))

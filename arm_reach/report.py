@@ -218,7 +218,7 @@ def _fmt_ci(mean: float, lo: float, hi: float, digits: int = 0) -> str:
 def _same_config(runs: dict) -> None:
     """Refuse runs that differ in more than their seed and condition: the report would set
     them side by side as one comparison."""
-    from arm_reach.config import ConfigError, differences
+    from arm_reach.config import ConfigError, member_differences
     from arm_reach.training.run import load_run_config
     first = None
     for r in sorted((r for rs in runs.values() for r in rs), key=lambda r: r["dir"].name):
@@ -228,8 +228,7 @@ def _same_config(runs: dict) -> None:
         if first is None:
             first = (r["dir"].name, config)
             continue
-        changed = {k: v for k, v in differences(first[1], config).items()
-                   if k not in ("seed", "curriculum.condition")}
+        changed = member_differences(first[1], config)
         if changed:
             key, (a, b) = next(iter(changed.items()))
             raise ConfigError(f"{r['dir']}: run with another config than {first[0]} ({key}: "

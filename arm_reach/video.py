@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from arm_reach.agents import load_agent
+from arm_reach.agents.ddpg import check_fits
 from arm_reach.compare import CONDITIONS
 from arm_reach.env import CONTROL_TIMESTEP, load_physics, make_env, target_layout
 from arm_reach.io import check_out
@@ -60,6 +61,7 @@ def rollout_video(source: str, out: Path | None, targets: str = "8", episodes: i
     agent, config = load_agent(agent_path)
     train, test = target_layout(load_physics(config.env.arm), config.layout)
     env = make_env(config.env.arm, seed=seed, config=config.env)
+    check_fits(agent_path, agent, env, config.env.arm)
     check_camera(env.physics.model.ptr, camera)  # before the rollouts
     s_min = config.curriculum.s_min
     traces = []

@@ -78,6 +78,7 @@ def case(tmp_path):
     (odd / "stories.csv").mkdir(parents=True)
     (odd / "config.yaml").write_text(dump_config(load_config("smoke")))
     (src / "dup.yaml").write_text("agent:\n  gamma: 0.9\n  gamma: 0.8\n")
+    (src / "listkey.yaml").write_text("? [1, 2]\n: 3\n")
     # agent files with the right format tag but a damaged or mismatched content
     import torch
     agent = torch.load(AGENTS / "arm_2dof_simplification.pt", weights_only=False)
@@ -176,7 +177,7 @@ CASES = [  # (argv, exit code, what the message must name)
     (["train", "--resume", ""], 2, "--resume: an empty string"),
     (["train", ""], 2, "CONFIG: an empty string"),
     (["evaluate", " "], 2, "RUN_DIR_OR_AGENT: an empty string"),
-    (["report", ""], 2, "OUT_DIR: an empty path"),
+    (["report", ""], 2, "OUT_DIR: an empty string"),
     (["export", "", "--condition", "baseline", "--out", "{tmp}/a.pt"], 2,
      "OUT_DIR: an empty string"),
     (["video", "{in}/no_such_agent.pt", "--out", "{tmp}/v.mp4"], 2,
@@ -196,6 +197,7 @@ CASES = [  # (argv, exit code, what the message must name)
      "env.step_penalty: must be >= 0 and <= 1000000.0"),
     (["train", "smoke", "--out", "{tmp}/run", "--set", "recording.stories=[1,1]"], 2,
      "recording.stories: each story at most once, got [1] twice"),
+    (["train", "{in}/listkey.yaml", "--out", "{tmp}/run"], 2, "listkey.yaml: not valid YAML"),
     (["train", "{in}/dup.yaml", "--out", "{tmp}/run"], 2,
      "the key 'gamma' is given twice in one mapping"),
     (["train", "--resume", "{in}/csv_folder"], 2,
@@ -348,8 +350,14 @@ def test_a_run_that_diverges_in_its_first_story_leaves_no_folder_to_trip_over(tm
     assert main([*argv, "--set", "agent.actor_lr=1e30", "--set", "agent.critic_lr=1e30"]) == 3
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "non-finite loss" in err, err
-    assert "no story had finished" in err and "was removed" in err
+    assert "no story had finished" in err and "left as it was found" in err
     assert not out.exists()
+    # an empty folder given as --out stays, empty
+    out.mkdir()
+    assert main([*argv, "--set", "agent.actor_lr=1e30", "--set", "agent.critic_lr=1e30"]) == 3
+    assert out.is_dir() and not any(out.iterdir())
+    capsys.readouterr()
+    assert main(argv) == 0  # and the same command with sane rates runs into it
 
 
 def test_resuming_after_the_story_count_was_edited_is_refused(tmp_path, capsys):

@@ -73,8 +73,11 @@ def test_compare_local_then_rerun_skips_and_report(tmp_path, capsys):
     shutil.copytree(out / "baseline_seed0", partial / "baseline_seed0")
     shutil.copytree(out / "baseline_seed1", partial / "baseline_seed1")
     (partial / "baseline_seed1" / "agent.pt").unlink()
+    (partial / "baseline_seed2").mkdir()  # inside its first story: no stories.csv yet
+    shutil.copy(out / "baseline_seed0" / "config.yaml", partial / "baseline_seed2")
     capsys.readouterr()
-    for argv, needle in ((["--condition", "baseline"], "baseline_seed1 (1 stories) not finished"),
+    for argv, needle in ((["--condition", "baseline"],
+                          "baseline_seed1 (1 stories), baseline_seed2 (0 stories) not finished"),
                          (["--condition", "nope"], "--condition: allowed are ['baseline']"),
                          (["--condition", "baseline", "--member", "baseline_seed1"],
                           "--member baseline_seed1: not finished")):

@@ -153,10 +153,16 @@ def test_step_refuses_a_non_numeric_action(action):
 def test_step_refuses_a_non_finite_action(action):
     env = ArmReachEnv()
     env.reset(seed=0)
+    data = env.unwrapped._env.physics.data
+    before = data.qpos.copy(), data.ctrl.copy(), data.time
     with pytest.raises(ValueError) as e:
         env.step(action)
     assert one_line(e).startswith("action: must be finite numbers")
-    env.step([0.0, 0.0])  # the refused action left the simulation as it was
+    # the refused action left the simulation as it was
+    np.testing.assert_array_equal(data.qpos, before[0])
+    np.testing.assert_array_equal(data.ctrl, before[1])
+    assert data.time == before[2]
+    env.step([0.0, 0.0])
 
 
 def test_out_of_range_actions_are_clipped_to_the_action_space():
@@ -168,9 +174,8 @@ def test_out_of_range_actions_are_clipped_to_the_action_space():
     np.testing.assert_array_equal(big[0], clipped[0])
     np.testing.assert_array_equal(big[1], clipped[1])
     assert not np.array_equal(big[1], small[1])
-    env = ArmReachEnv()
-    env.reset(seed=3)
-    env.step(np.array([2, -2], np.int64))  # ints are numbers too
+    ints = after(np.array([2, -2], np.int64))  # ints are numbers too, clipped the same
+    np.testing.assert_array_equal(ints[1], clipped[1])
 
 
 def test_step_needs_a_reset_first_and_after_the_episode_ends():

@@ -11,7 +11,7 @@ import pytest
 import torch
 
 from arm_reach.cli import main
-from arm_reach.config import load_config
+from arm_reach.config import dump_config, load_config
 from arm_reach.io import read_csv
 from arm_reach.training import stories
 from arm_reach.training.run import build_learner, train
@@ -81,7 +81,7 @@ def test_exploration_schedule():
     learner = build_learner(load_config("smoke", ["agent.sigma_episodes=300"]))
     for done, sigma in ((0, 0.3), (150, 0.175), (300, 0.05), (1000, 0.05)):
         learner.episodes_done = done
-        assert learner.sigma(story_episodes=0) == pytest.approx(sigma)  # the run's count
+        assert learner.sigma(story_episodes=7) == pytest.approx(sigma)  # the run's count only
     story = build_learner(load_config("smoke", ["agent.sigma_episodes=300",
                                                 "agent.sigma_schedule=story"]))
     story.episodes_done = 1000
@@ -98,11 +98,32 @@ def test_a_story_schedule_restarts_the_noise_in_every_story(tmp_path):
     for r in eps:
         by_story.setdefault(int(r["story"]), []).append(float(r["noise"]))
     assert len(by_story) >= 2
+    assert max(len(n) for n in by_story.values()) > 5
     for noises in by_story.values():
         assert noises[0] == pytest.approx(0.3)  # every story starts at sigma_start
         assert all(a >= b for a, b in zip(noises, noises[1:]))
-        if len(noises) > 5:
-            assert noises[5] == pytest.approx(0.05)
+        assert all(n == pytest.approx(0.05) for n in noises[5:])
+
+
+def test_the_default_schedule_falls_over_the_runs_episodes(tmp_path):
+    """SPEC section 7, as every run before the story schedule existed computed it."""
+    out = tmp_path / "run"
+    assert main(["train", "smoke", "--out", str(out), "-q", "--set", "agent.sigma_episodes=7"]) == 0
+    noises = [float(r["noise"]) for r in read_csv(out / "episodes.csv")]
+    assert len({r["story"] for r in read_csv(out / "episodes.csv")}) >= 2
+    expected = [max(0.05, 0.3 - 0.25 * i / 7) for i in range(len(noises))]
+    assert noises == pytest.approx(expected)
+
+
+def test_checking_target_sizes_leaves_the_runs_random_streams_alone():
+    from arm_reach.training.run import check_sizes
+    config = load_config("smoke")
+    learner = build_learner(config)
+    states = learner.env.task.random.get_state(), np.random.get_state()
+    check_sizes(config)
+    afters = learner.env.task.random.get_state(), np.random.get_state()
+    for state, after in zip(states, afters):
+        assert all(np.array_equal(a, b) for a, b in zip(state, after))
 
 
 def test_train_end_to_end_writes_the_run_directory(tmp_path, capsys):
@@ -225,6 +246,17 @@ def test_numbers_and_booleans_as_people_write_them(tmp_path):
     assert (config.agent.critic_lr, config.agent.actor_lr) == (1e-3, 5e-4)
     assert config.memory.capacity == 10000 and config.story.max_steps == 250000
     assert config.agent.compile is False
+
+
+def test_yaml_merge_keys_work_and_a_key_given_twice_does_not():
+    from arm_reach.config import read_yaml
+    text = "d: &d {gamma: 0.9, tau: 0.5}\nagent:\n  <<: *d\n  tau: 0.01\n"
+    assert read_yaml(text)["agent"] == {"gamma": 0.9, "tau": 0.01}  # the override wins
+    with pytest.raises(Exception, match="the key 'tau' is given twice"):
+        read_yaml("agent:\n  tau: 0.1\n  tau: 0.2\n")
+    for name in ("paper", "smoke", "quick"):  # what dump_config writes reads back
+        config = load_config(name)
+        assert load_config(read_yaml(dump_config(config))) == config
 
 
 def test_packaged_configs_compose():

@@ -235,7 +235,6 @@ def load_agent(path: str | Path, device: str = "cpu") -> tuple[DDPG, Config]:
         raise ConfigError(f"{path}: the agent's config: {e}") from None
     agent_cfg = from_dict({**to_dict(config), "agent": {**to_dict(config.agent),
                                                         "device": device}}).agent
-    _check_arm(path, data["obs_dim"], data["action_dim"], config)
     agent = DDPG(data["obs_dim"], data["action_dim"], agent_cfg)
     try:
         agent.load_state_dict(data["agent"])
@@ -247,13 +246,11 @@ def load_agent(path: str | Path, device: str = "cpu") -> tuple[DDPG, Config]:
     return agent, config
 
 
-def _check_arm(path: Path, obs_dim: int, action_dim: int, config: Config) -> None:
-    """Refuse an agent whose networks do not fit the arm its config names (a file of one arm
-    with the config of another)."""
-    from arm_reach.env import make_env
-    env = make_env(config.env.arm, config=config.env)
+def check_fits(path: Path, agent: DDPG, env, arm: str) -> None:
+    """Refuse an agent whose networks do not fit the environment it is to drive (a file of
+    one arm with the config of another)."""
     want = (env.observation_spec()["observation"].shape[0], env.action_spec().shape[0])
-    if (obs_dim, action_dim) != want:
-        raise ValueError(f"{path}: its networks take {obs_dim} observations and give "
-                         f"{action_dim} actions, but its config's arm {config.env.arm!r} has "
+    if (agent.obs_dim, agent.action_dim) != want:
+        raise ValueError(f"{path}: its networks take {agent.obs_dim} observations and give "
+                         f"{agent.action_dim} actions, but its config's arm {arm!r} has "
                          f"{want[0]} and {want[1]}; the file is damaged or of another arm")

@@ -8,6 +8,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from arm_reach.agents import load_agent
+from arm_reach.agents.ddpg import check_fits
 from arm_reach.env import load_physics, target_layout
 from arm_reach.io import atomic_write_text, check_out
 from arm_reach.resources import data_dir, resolve_agent
@@ -44,7 +45,9 @@ def evaluate_agent(source: str | Path, out: str | Path | None = None,
     out = check_out(default_out(path) if out is None else out, "--out")  # before the work
     agent, config = load_agent(path)
     train, test = target_layout(load_physics(config.env.arm), config.layout)
-    result = Evaluator(config, {"train": train, "test": test}).run(agent, on_done)
+    evaluator = Evaluator(config, {"train": train, "test": test})
+    check_fits(path, agent, evaluator.envs[0], config.env.arm)
+    result = evaluator.run(agent, on_done)
     clean = {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in result.items()}
     atomic_write_text(out, json.dumps({"agent": str(path), **clean}, indent=2) + "\n")
     return {**result, "table": _table(result), "path": out}

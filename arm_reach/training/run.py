@@ -102,15 +102,17 @@ def story_order(config: Config, n_targets: int) -> np.ndarray:
 def check_sizes(config: Config) -> None:
     """Refuse, before anything is written, a target radius at which the run's first episode
     would find no start pose: the largest the curriculum sets on its training targets, and
-    S_min on the test targets."""
+    S_min on the targets evaluated."""
     physics = load_physics(config.env.arm)
     train, test = target_layout(physics, config.layout)
     c = config.curriculum
     largest = ("curriculum.s_min", c.s_min) if c.condition == "baseline" else ("curriculum.s_max",
                                                                                c.s_max)
     check_target_size(physics, train[story_order(config, len(train))], largest[1], largest[0])
-    if config.evaluation.every and config.evaluation.test:
-        check_target_size(physics, test, c.s_min, "curriculum.s_min")
+    ev = config.evaluation
+    for on, targets in ((ev.train, train), (ev.test, test)):  # evaluated at S_min, every one
+        if ev.every and on:
+            check_target_size(physics, targets, c.s_min, "curriculum.s_min")
 
 
 def _state(learner: Learner, next_story: int, wall_s: float) -> dict:
