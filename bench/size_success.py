@@ -1,8 +1,9 @@
 """Where a comparison's episodes ran, and how often they reached the target there: per
 condition, the episodes and the success rate in bands of target radius, over all runs and
-stories (or one story), and the longest run of consecutive successes at S_min.
+stories (or one story, or a range of them), and the longest run of consecutive successes at
+S_min.
 
-    python bench/size_success.py runs/quick [--story 1] [--band 0.01]
+    python bench/size_success.py runs/quick [--story 1 | --story 11-20] [--band 0.01]
 """
 
 from __future__ import annotations
@@ -17,18 +18,27 @@ from arm_reach.report import load_runs
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("out", type=Path, help="a comparison folder (CONDITION_seedN runs)")
-    p.add_argument("--story", type=int, help="only the runs' N-th story (from 1)")
+    p.add_argument("--story", help="only the runs' N-th story (from 1), or stories A-B")
     p.add_argument("--band", type=float, default=0.01, help="band width in metres")
     args = p.parse_args()
+    first = last = None
+    if args.story is not None:
+        a, _, b = args.story.partition("-")
+        try:
+            first, last = int(a), int(b or a)
+        except ValueError:
+            p.error(f"--story: N or A-B, got {args.story!r}")
+        if not 1 <= first <= last:
+            p.error(f"--story: stories are numbered from 1, A <= B; got {args.story!r}")
     for cond, runs in sorted(load_runs(args.out).items()):
         bands: dict[int, list[int]] = defaultdict(lambda: [0, 0])
         streaks = []
         for r in runs:
             numbers = [row["story"] for row in r["stories"]]
-            if args.story is not None:
-                if len(numbers) < args.story:
+            if first is not None:
+                if len(numbers) < first:
                     continue
-                numbers = [numbers[args.story - 1]]
+                numbers = numbers[first - 1:last]
             s_min = min(float(e["target_size"]) for e in r["episodes"])
             for number in numbers:
                 best = run = 0
@@ -42,6 +52,8 @@ def main() -> None:
                     best = max(best, run)
                 streaks.append(best)
         scope = f"story {args.story}" if args.story else "all stories"
+        if first is not None and first != last:
+            scope = f"stories {first}-{last}, as far as each run got"
         print(f"{cond} ({len(runs)} runs, {scope}):")
         for b in sorted(bands):
             n, k = bands[b]
