@@ -110,13 +110,17 @@ def _column(runs: list[dict], col: str) -> np.ndarray:
 
 
 def _plot_per_story(runs: dict, col: str, ylabel: str, title: str, path: Path,
-                    rng: np.random.Generator) -> None:
+                    rng: np.random.Generator, cumulative: bool = False) -> None:
+    """Mean over seeds per story, with its interval; `cumulative`: of the column's running
+    sum (a run's value stays NaN past its last story)."""
     import matplotlib.pyplot as plt
 
     from arm_reach.plots import save_figure
     fig, ax = plt.subplots(figsize=(6.4, 4))
     for cond, rs in sorted(runs.items()):
         m = _column(rs, col)
+        if cumulative:
+            m = np.where(np.isnan(m), np.nan, np.nancumsum(m, axis=1))
         x = np.arange(1, m.shape[1] + 1)
         mean = np.array([_nanmean(m[:, j]) for j in range(m.shape[1])])
         ci = np.array([bootstrap_ci(m[:, j], rng) for j in range(m.shape[1])])
@@ -324,6 +328,8 @@ def report(out: Path, figures: Path | None = None, story_for_fig4: int = 1,
     _plot_per_story(runs, "cum_steps", "cumulative learning steps",
                     "Figure 7: cumulative learning steps", figures / "figure7_cum_steps.png", rng)
     _plot_reliability(runs, figures / "figure8_reliability.png", rng)
+    _plot_per_story(runs, "solved", "stories solved so far", "Stories solved within the cap",
+                    figures / "figure9_solved.png", rng, cumulative=True)
 
     lines = ["| condition | runs (done) | stories | cumulative learning steps at the last story "
              "| final train success | final test success | unsolved stories "
@@ -361,7 +367,8 @@ def report(out: Path, figures: Path | None = None, story_for_fig4: int = 1,
     text += _standing(runs, n_st)
     text += _per_story(runs, n_st)
     text += ["Figures: `figure4_target_size.png`, `figure5_train_success.png`, "
-             "`figure6_test_success.png`, `figure7_cum_steps.png`, `figure8_reliability.png`.",
+             "`figure6_test_success.png`, `figure7_cum_steps.png`, `figure8_reliability.png`, "
+             "`figure9_solved.png`.",
              ""]
     path = out / "results.md"
     atomic_write_text(path, "\n".join(text))

@@ -15,7 +15,7 @@ from arm_reach.io import read_csv
 from arm_reach.training.run import train
 
 FIGURES = ("figure4_target_size.png", "figure5_train_success.png", "figure6_test_success.png",
-           "figure7_cum_steps.png", "figure8_reliability.png")
+           "figure7_cum_steps.png", "figure8_reliability.png", "figure9_solved.png")
 TINY = ["--set", "story.count=1", "--set", "story.max_episodes=4"]
 
 
