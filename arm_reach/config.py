@@ -166,6 +166,10 @@ class MemoryConfig:
                             "size of the episode now running (from its stored fingertip-to-"
                             "target distance), so that successes stored at a larger size stop "
                             "teaching the critic")
+    main_episodes: Literal["all", "reached"] = _f(
+        "all", "all: every episode at s_min enters the main memory R_M (Algorithm 1); reached, "
+        "a variant: only those that reached the target, so that R_M holds no failed search "
+        "(a test of the paper's reading that R_M's content is what makes it faster)")
 
 
 @dataclass(frozen=True)

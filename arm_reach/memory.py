@@ -108,6 +108,19 @@ class ReplayMemory:
         idx = self.sample_indices(batch_size, rng)
         return Batch(*(getattr(self, f)[idx] for f in FIELDS))
 
+    def append_last(self, other: ReplayMemory, n: int) -> None:
+        """Add the last `n` transitions written to `other`, oldest first, as `add` would have
+        added them one by one."""
+        if not 0 <= n <= other.size:
+            raise ValueError(f"cannot take the last {n} of {other.size} transitions")
+        if n == 0:
+            return
+        src = (other.pos - n + np.arange(n)) % other.capacity
+        dst = (self.pos + np.arange(n)) % self.capacity
+        for f in FIELDS:
+            getattr(self, f)[dst] = getattr(other, f)[src]
+        self._set((self.pos + n) % self.capacity, min(self.size + n, self.capacity))
+
     def copy_from(self, other: ReplayMemory) -> None:
         """Become a copy of `other` (same capacity): a few array copies, no Python loop."""
         if other.capacity != self.capacity:

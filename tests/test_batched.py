@@ -23,6 +23,8 @@ def without_wall(rows):
      "recording.every=2"],
     ["env.arm=arm_6dof", "story.count=1", "story.max_episodes=4"],
     ["env.joints=kinematic", "story.end_rule=cumulative", "story.max_steps=600"],
+    ["memory.main_episodes=reached", "curriculum.s_min=0.06", "env.action_deg=5",
+     "curriculum.performance_threshold=0.5"],  # reached episodes at S_min, in R_M for story 2
     ["agent.update=native", "env.arm=arm_6dof", "story.count=1", "story.max_episodes=4"],
 ])
 def test_batched_and_reference_runs_are_identical(tmp_path, overrides):

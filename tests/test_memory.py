@@ -97,3 +97,19 @@ def test_bank_rows_are_independent_memories():
     lean = bank.gather(np.zeros((3, 2), np.int64), distance=False)  # what relabelling alone reads
     assert lean.distance is None
     assert all(np.array_equal(x, y) for x, y in zip(lean[:5], batch[:5]))
+
+
+@pytest.mark.parametrize("n", [0, 3, 5])
+def test_append_last_adds_what_add_would_have_added(n):
+    source = ReplayMemory(5, 3, 2)
+    fill(source, 0, 8)  # wrapped: the last 5 written are 3..7, starting at slot 3
+    got, want = ReplayMemory(6, 3, 2), ReplayMemory(6, 3, 2)
+    fill(got, 100, 4)
+    fill(want, 100, 4)
+    got.append_last(source, n)  # wraps got too: 4 + 5 > 6
+    fill(want, 8 - n, n)
+    assert (got.pos, len(got)) == (want.pos, len(want))
+    for f in FIELDS:
+        np.testing.assert_array_equal(getattr(got, f), getattr(want, f))
+    with pytest.raises(ValueError):
+        got.append_last(source, 6)  # more than the source holds

@@ -360,3 +360,22 @@ def test_a_run_written_before_agent_update_existed_resumes_in_torch(tmp_path):
     assert "update: torch" in text
     (run / "config.yaml").write_text(text.replace("  update: torch\n", ""))
     assert load_run_config(run).agent.update == "torch"
+
+
+@pytest.mark.parametrize("condition", ["baseline", "simplification"])
+def test_main_memory_of_reached_episodes_only(tmp_path, condition):
+    """memory.main_episodes: reached puts into R_M exactly the episodes at S_min that reached
+    the target, each whole, and nothing else."""
+    out = tmp_path / "run"
+    over = ["story.count=1", "memory.main_episodes=reached", f"curriculum.condition={condition}",
+            "curriculum.s_min=0.06", "story.max_episodes=40", "env.action_deg=5",
+            "curriculum.performance_threshold=0.5"]  # a target often reached, at S_min too
+    assert main(["train", "smoke", "--out", str(out), "-q",
+                 *(a for o in over for a in ("--set", o))]) == 0
+    s_min = load_config("smoke", over).curriculum.s_min
+    kept = [int(r["steps"]) for r in read_csv(out / "episodes.csv")
+            if float(r["target_size"]) <= s_min + 1e-9 and r["success"] == "1"]
+    main_memory = torch.load(out / "checkpoint.pt", weights_only=False)["main"]
+    assert kept and main_memory["size"] == sum(kept)
+    assert main_memory["terminal"].sum() == len(kept)  # each ends in its one terminal step
+    assert int(read_csv(out / "stories.csv")[0]["main_memory"]) == sum(kept)

@@ -136,7 +136,11 @@ def run_story(learner: Learner, story: int, target: np.ndarray,
         trace = None
         if recording and controller.episode % rec.every == 0:
             trace = EpisodeTrace(target_position=np.array(target, float), target_size=size)
-        success, n = yield Episode(size, controller.at_min(), noise, trace)
+        to_main = controller.at_min()
+        every = learner.config.memory.main_episodes == "all"
+        success, n = yield Episode(size, to_main and every, noise, trace)
+        if to_main and not every and success:  # the variant: R_M takes reached episodes only
+            learner.main.append_last(learner.local, n)
         learner.episodes_done += 1
         learner.cum_steps += n
         controller.record(success, n)
