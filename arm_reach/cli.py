@@ -77,7 +77,8 @@ def cmd_train(args: argparse.Namespace) -> int:
                      f"solved {bool(r['solved'])}, reliability {_fmt(r['reliability'])}, "
                      f"train {_fmt(r['train_success'])}, test {_fmt(r['test_success'])}")
 
-    made = not args.resume and not run_dir.exists()  # or empty: then this command fills it
+    # what this command found at --out: no folder, or an empty one (then it only adds to it)
+    made = not args.resume and not run_dir.exists()
     emptied = not args.resume and run_dir.is_dir() and not any(run_dir.iterdir())
     try:
         train(config, run_dir, resume=bool(args.resume), on_episode=on_episode,
