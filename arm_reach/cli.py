@@ -7,6 +7,7 @@ import errno
 import json
 import logging
 import os
+import re
 import sys
 from pathlib import Path
 
@@ -413,6 +414,11 @@ _PATHS = {"config": "CONFIG", "resume": "--resume", "agent": "RUN_DIR_OR_AGENT",
           "source": "RUN_DIR_OR_AGENT", "comparison": "OUT_DIR"}
 
 
+# a dotted config key in a message ("agent.hidden"): the message names its cause already
+_CONFIG_KEY = re.compile(r"\b(env|layout|curriculum|story|memory|agent|evaluation|recording)"
+                         r"\.[a-z_]+")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     try:
@@ -461,7 +467,8 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_BAD_INPUT if e.errno in _BAD_PATH else 1
     except MemoryError as e:  # numpy's says how much was asked for
         hint = ("; memory.capacity sets the size of a run's two replay memories"
-                if args.command in ("train", "compare") else "")
+                if args.command in ("train", "compare") and not _CONFIG_KEY.search(str(e))
+                else "")
         print(f"arm-reach {args.command}: error: out of memory: {e}{hint}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except NonFiniteLossError as e:

@@ -13,6 +13,7 @@ import dataclasses
 import json
 import math
 import re
+import sys
 import types
 import typing
 from dataclasses import dataclass, field
@@ -93,8 +94,9 @@ class EnvConfig:
                                hi=1e6)
     step_penalty: float = _f(0.001, "cost of every other step (reward -step_penalty)", lo=0,
                              hi=1e6)
-    action_deg: float = _f(1.0, "servo set-point change per step at |action| = 1, degrees",
-                           lo=0, lo_open=True)
+    action_deg: float = _f(1.0, "servo set-point change per step at |action| = 1, degrees (at "
+                           "most a full turn: far beyond it the servos drive the simulation "
+                           "unstable)", lo=0, hi=360, lo_open=True)
     joints: Literal["servo", "kinematic"] = _f(
         "servo", "servo: position servos move the joints through the physics (SPEC section 2); "
         "kinematic, a variant: each action sets the joint angles directly, with no dynamics "
@@ -131,7 +133,8 @@ class CurriculumConfig:
         "simplification", "baseline keeps the target at s_min; simplification adapts it")
     episode_threshold: int = _f(20, "E_thr: episodes at s_min before the size adapts", lo=0)
     performance_threshold: float = _f(0.9, "P_thr: MAS above which the target shrinks", lo=0, hi=1)
-    window: int = _f(20, "episodes in the moving average of success (MAS)", lo=1)
+    window: int = _f(20, "episodes in the moving average of success (MAS)", lo=1,
+                     hi=sys.maxsize)  # the most a deque holds
     s_min: float = _f(0.01, "minimum (true) target radius, metres", lo=0, lo_open=True)
     s_max: float = _f(0.06, "maximum target radius, metres (swept: docs/RESULTS.md)", lo=0,
                       lo_open=True)
@@ -181,8 +184,11 @@ class AgentConfig:
     tau: float = _f(0.001, "soft target update rate", lo=0, hi=1)
     batch_size: int = _f(64, "mini-batch size; updates start once the local memory holds one",
                          lo=1)
-    sigma_start: float = _f(0.3, "exploration noise half-width at the first episode", lo=0)
-    sigma_end: float = _f(0.05, "exploration noise half-width after sigma_episodes", lo=0)
+    sigma_start: float = _f(0.3, "exploration noise half-width at the first episode (actions "
+                            "lie in [-1, 1]: a half-width of 2 already spans them all from any "
+                            "action)", lo=0, hi=2)
+    sigma_end: float = _f(0.05, "exploration noise half-width after sigma_episodes (at most 2, "
+                          "as sigma_start)", lo=0, hi=2)
     sigma_episodes: int = _f(300, "episodes over which sigma falls linearly (see "
                              "sigma_schedule)", lo=1)
     sigma_schedule: Literal["run", "story"] = _f(
@@ -258,7 +264,7 @@ class Config:
         if a.update == "native" and a.device != "cpu":
             raise ConfigError(f"agent.update: native runs on the CPU only (agent.device is "
                               f"{a.device!r}); use agent.update: torch")
-        if a.device != "cpu" and not re.fullmatch(r"cuda(:[0-9]+)?", a.device):
+        if a.device != "cpu" and not re.fullmatch(r"cuda(:(0|[1-9][0-9]*))?", a.device):
             raise ConfigError(f"agent.device: allowed are 'cpu', 'cuda' or 'cuda:N', "
                               f"got {a.device!r}")
 

@@ -35,6 +35,13 @@ class MemoryBank:
 
     def __init__(self, members: int, capacity: int, obs_dim: int, action_dim: int):
         self.members, self.capacity = members, capacity
+        try:
+            self._allocate(members, capacity, obs_dim, action_dim)
+        except (ValueError, OverflowError) as e:  # numpy's "array is too big": no machine has it
+            raise MemoryError(f"Unable to allocate replay memories of {capacity} transitions "
+                              f"({e})") from None
+
+    def _allocate(self, members: int, capacity: int, obs_dim: int, action_dim: int) -> None:
         self.obs = np.zeros((members, capacity, obs_dim), np.float32)
         self.action = np.zeros((members, capacity, action_dim), np.float32)
         self.reward = np.zeros((members, capacity), np.float32)

@@ -6,6 +6,7 @@ folders; a built wheel carries them inside the package (see `pyproject.toml`).
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 _PACKAGE = Path(__file__).resolve().parent
@@ -66,3 +67,12 @@ def resolve_agent(source: str | Path) -> Path:
         return shipped
     raise FileNotFoundError(f"{source}: no such run directory or agent file; "
                             f"shipped agents are {names}")
+
+
+def physical_memory() -> int | None:
+    """Bytes of memory this machine has (None where the system does not say): a size no run
+    can exceed, whatever else is running."""
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (AttributeError, ValueError, OSError):
+        return None

@@ -231,6 +231,27 @@ CASES = [  # (argv, exit code, what the message must name)
      "stories.csv: line 2, column 'train_success': 'abc' is not a finite number"),
     (["report", "{in}/no_episodes"], 2, "episodes.csv: missing"),
     (["report", "{in}/bad_config"], 2, "config.yaml: not valid YAML (line 2, column 1"),
+    # values no machine, or no simulation, can run: refused before any work
+    (["train", "smoke", "--out", "{tmp}/run", "--set", "memory.capacity=1180591620717411303424"],
+     2, "out of memory: Unable to allocate replay memories of 1180591620717411303424 "
+     "transitions"),
+    (["train", "smoke", "--out", "{tmp}/run", "--set", "agent.hidden=[1000000000000]"], 2,
+     "agent.hidden: networks of widths [1000000000000] (21,000,000,000,003 parameters)"),
+    (["compare", "smoke", "--out", "{tmp}/cmp", "--set", "agent.hidden=[1000000000000]"], 2,
+     "agent.hidden: networks of widths [1000000000000]"),
+    (["train", "smoke", "--out", "{tmp}/run", "--set", "agent.batch_size=1e15", "--set",
+      "memory.capacity=1e15"], 2, "agent.batch_size: networks of widths [16] (339 parameters) "
+     "and mini-batches of 1,000,000,000,000,000 need at least"),
+    (["train", "smoke", "--out", "{tmp}/run", "--set", "curriculum.window=1180591620717411303424"],
+     2, "curriculum.window: must be >= 1 and <= 9223372036854775807"),
+    (["train", "smoke", "--out", "{tmp}/run", "--set", "env.action_deg=1e9"], 2,
+     "env.action_deg: must be > 0 and <= 360, got 1000000000.0"),
+    (["train", "smoke", "--out", "{tmp}/run", "--set", "agent.sigma_start=1e308"], 2,
+     "agent.sigma_start: must be >= 0 and <= 2, got 1e+308"),
+    (["train", "smoke", "--out", "{tmp}/run", "--set", "agent.device=cuda:00"], 2,
+     "agent.device: allowed are 'cpu', 'cuda' or 'cuda:N', got 'cuda:00'"),
+    (["train", "smoke", "--out", "{tmp}/run", "--set", "agent.device=cuda:99999999999999999999"],
+     2, "agent.device: 'cuda:99999999999999999999' but this"),
 ]
 
 
@@ -370,3 +391,69 @@ def test_resuming_after_the_story_count_was_edited_is_refused(tmp_path, capsys):
     assert main(["train", "--resume", str(run), "-q", "-v"]) == 2
     err = capsys.readouterr().err.strip().splitlines()[-1]
     assert "written after story 2" in err and "gives 1 stories" in err, err
+
+
+def test_networks_that_cannot_be_allocated_are_one_line(tmp_path, capsys, monkeypatch):
+    """Where the up-front estimate passes but torch still cannot allocate (a memory limit, a
+    loaded machine): one line naming agent.hidden, not memory.capacity, and no folder."""
+    from arm_reach.agents import ddpg
+
+    def no_memory(*_):
+        raise RuntimeError("[enforce fail at alloc_cpu.cpp:127] err == 0. DefaultCPUAllocator: "
+                           "can't allocate memory: you tried to allocate 3600000000 bytes.\n"
+                           "frame #0: ...")
+    monkeypatch.setattr(ddpg.DDPG, "_init_networks", no_memory)
+    out = tmp_path / "run"
+    assert main(["train", "smoke", "--out", str(out), "--set", "agent.hidden=[4096]"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err, err
+    assert "out of memory: " in err and "can't allocate memory" in err
+    assert "(agent.hidden [4096]: networks of" in err and "memory.capacity" not in err
+    assert not out.exists()
+
+
+def test_mujoco_out_of_memory_is_not_called_an_invalid_model(tmp_path, capsys, monkeypatch):
+    from arm_reach.env.physics import ArmPhysics
+
+    def no_memory(*_, **__):
+        raise ValueError("Error: engine error: Could not allocate memory")
+    monkeypatch.setattr(ArmPhysics, "from_xml_path", no_memory)
+    out = tmp_path / "run"
+    assert main(["train", "smoke", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err, err
+    assert "out of memory: MuJoCo could not allocate memory for the model" in err
+    assert "not a valid MJCF model" not in err and "memory.capacity" not in err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("command", ["train", "compare"])
+def test_more_evaluation_targets_than_memory_holds_are_refused_up_front(tmp_path, capsys,
+                                                                        monkeypatch, command):
+    """One environment per evaluated target: a layout of more than the machine's memory is
+    refused before any environment is built (here a machine of 64 MiB)."""
+    from arm_reach.training import run
+    monkeypatch.setattr(run, "physical_memory", lambda: 64 * 2**20)
+    out = tmp_path / "out"
+    argv = [command, "smoke", "--out", str(out), "--set", "layout.train.azimuths=720"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err, err
+    assert ("layout.train: 2,880 targets (4 radii x 720 azimuths x 1 elevations), and "
+            "evaluation holds one environment of arm arm_2dof per target evaluated") in err
+    assert "or evaluation.train: false" in err and not out.exists()
+    # with the training targets not evaluated, the same layout is no longer refused
+    run.check_memory(load_config("smoke", ["layout.train.azimuths=720",
+                                           "evaluation.train=false"]))
+
+
+def test_a_cuda_index_past_the_devices_is_refused(tmp_path, capsys, monkeypatch):
+    import torch
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: True)
+    monkeypatch.setattr(torch.cuda, "device_count", lambda: 1)
+    out = tmp_path / "run"
+    assert main(["train", "smoke", "--out", str(out), "--set", "agent.device=cuda:1"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == ("arm-reach train: error: agent.device: 'cuda:1' but this machine has 1 CUDA "
+                   "device; allowed here: 'cpu', 'cuda' or cuda:0")
+    assert not out.exists()

@@ -20,6 +20,7 @@ from arm_reach.agents.networks import MLP, backward, forward, init_mlp
 from arm_reach.config import AgentConfig, Config, ConfigError, from_dict, to_dict
 from arm_reach.errors import NonFiniteLossError
 from arm_reach.io import atomic_torch_save
+from arm_reach.resources import physical_memory
 
 CHECKPOINT_FORMAT = "arm-reach-agent/1"
 _NETS = ("actor", "critic", "actor_target", "critic_target")
@@ -84,8 +85,58 @@ def uses_native(config: AgentConfig) -> bool:
     return config.update == "native"
 
 
+def network_parameters(obs_dim: int, action_dim: int, hidden: list[int]) -> int:
+    """Weights and biases of one member's actor and critic together."""
+    def count(sizes: list[int]) -> int:
+        return sum(a * b + b for a, b in zip(sizes[:-1], sizes[1:]))
+    return (count([obs_dim, *hidden, action_dim])
+            + count([obs_dim + action_dim, *hidden, 1]))
+
+
+def check_fits_memory(obs_dim: int, action_dim: int, config: AgentConfig,
+                      members: int = 1) -> None:
+    """Refuse, before anything is allocated, networks that this machine's memory cannot hold:
+    actor and critic, their targets and Adam's two moments, and one mini-batch's hidden
+    activations of each, float32, at the least (a width such as 10**8 would otherwise be
+    found out only after seconds of allocating, or by the kernel's OOM killer)."""
+    total = physical_memory()
+    if total is None or config.device != "cpu":  # CUDA memory is not this machine's
+        return
+    hidden = list(config.hidden)
+    n = network_parameters(obs_dim, action_dim, hidden)
+    weights = 4 * 4 * n * members
+    activations = 4 * 2 * config.batch_size * sum(hidden) * members
+    if weights + activations > total:
+        each = f" for each of {members} members" if members > 1 else ""
+        key, allowed = (("agent.hidden", "narrower or fewer layers (the paper: [400])")
+                        if weights >= activations else
+                        ("agent.batch_size", "a smaller mini-batch (the paper: 64)"))
+        raise ConfigError(f"{key}: networks of widths {hidden} ({n:,} parameters{each}) and "
+                          f"mini-batches of {config.batch_size:,} need at least "
+                          f"{(weights + activations) / 2**30:,.1f} GiB (actor, critic, their "
+                          f"targets, Adam state and a mini-batch's activations), more than "
+                          f"this machine's {total / 2**30:.1f} GiB; allowed are {allowed}")
+
+
+def check_device(config: AgentConfig) -> None:
+    """Refuse a CUDA device this machine does not have (torch itself would fail later, or read
+    an index past its range as another device)."""
+    if not config.device.startswith("cuda"):
+        return
+    if not torch.cuda.is_available():
+        raise ConfigError(f"agent.device: {config.device!r} but this torch has no CUDA "
+                          "device; allowed here: 'cpu'")
+    index, count = config.device.partition(":")[2], torch.cuda.device_count()
+    if index and int(index) >= count:
+        raise ConfigError(f"agent.device: {config.device!r} but this machine has {count} CUDA "
+                          f"device{'s' if count > 1 else ''}; allowed here: 'cpu', 'cuda' or "
+                          f"{' '.join(f'cuda:{i}' for i in range(count))}")
+
+
 def check_update(config: AgentConfig) -> None:
-    """Fail now, before any work, if the update needs a C build that cannot be made."""
+    """Fail now, before any work, if the device is not here (`check_device`) or the update
+    needs a C build that cannot be made."""
+    check_device(config)
     if uses_native(config):
         native.library()
 
@@ -101,16 +152,15 @@ class DDPG:
             obs_dim, action_dim, config, len(seeds))
         self.device = torch.device(config.device)
         hidden = list(config.hidden)
-        actors, critics = [], []
-        for s in seeds:
-            g = torch.Generator().manual_seed(s)
-            actors.append(init_mlp([obs_dim, *hidden, action_dim], 1, True, g, self.device))
-            critics.append(init_mlp([obs_dim + action_dim, *hidden, 1], 1, False, g,
-                                    self.device))
-        self.actor, self.critic = _stack(actors), _stack(critics)
-        self.actor_target, self.critic_target = _copy(self.actor), _copy(self.critic)
-        self.actor_opt = AdamState.zeros(self.actor.params())
-        self.critic_opt = AdamState.zeros(self.critic.params())
+        try:
+            self._init_networks(seeds, hidden)
+        except RuntimeError as e:  # torch's allocators (CPU and CUDA) say it so
+            if "alloc" not in str(e):
+                raise
+            each = f" for each of {self.members} members" if self.members > 1 else ""
+            raise MemoryError(f"{str(e).splitlines()[0]} (agent.hidden {hidden}: networks of "
+                              f"{network_parameters(obs_dim, action_dim, hidden):,} "
+                              f"parameters{each})") from None
         self._all_on = torch.ones(self.members, device=self.device)
         # one compiled program for the whole update: the small networks' cost is per-operation
         # overhead and passes over memory, which compilation fuses (docs/PERFORMANCE.md)
@@ -122,6 +172,20 @@ class DDPG:
                                             self.critic_target, self.actor_opt,
                                             self.critic_opt, config)
                         if uses_native(config) else None)
+
+    def _init_networks(self, seeds: list[int], hidden: list[int]) -> None:
+        """Actor, critic, their targets and Adam state, member i initialised from seeds[i]."""
+        obs_dim, action_dim = self.obs_dim, self.action_dim
+        actors, critics = [], []
+        for s in seeds:
+            g = torch.Generator().manual_seed(s)
+            actors.append(init_mlp([obs_dim, *hidden, action_dim], 1, True, g, self.device))
+            critics.append(init_mlp([obs_dim + action_dim, *hidden, 1], 1, False, g,
+                                    self.device))
+        self.actor, self.critic = _stack(actors), _stack(critics)
+        self.actor_target, self.critic_target = _copy(self.actor), _copy(self.critic)
+        self.actor_opt = AdamState.zeros(self.actor.params())
+        self.critic_opt = AdamState.zeros(self.critic.params())
 
     def _tensor(self, x: np.ndarray, ndim: int) -> torch.Tensor:
         """A batch array on the device, with the member axis first (added when M = 1)."""

@@ -38,6 +38,10 @@ def load_physics(arm: str | Path) -> ArmPhysics:
     try:
         return ArmPhysics.from_xml_path(str(path))
     except ValueError as e:  # MuJoCo's parse and compile errors, over several lines
+        if "Could not allocate memory" in str(e):  # a valid model, but no memory left for it
+            raise MemoryError(f"MuJoCo could not allocate memory for the model {path}; a "
+                              "run holds one for training and one per target evaluated "
+                              "(layout.train, layout.test)") from None
         raise ValueError(f"env.arm: {path}: not a valid MJCF model "
                          f"({' '.join(str(e).split())})") from None
 

@@ -16,13 +16,14 @@ from arm_reach.agents import DDPG
 from arm_reach.config import Config
 from arm_reach.memory import MemoryBank
 from arm_reach.training.batched import check_group, drive_batched
-from arm_reach.training.run import build_learner, run_member, torch_seed
+from arm_reach.training.run import build_learner, check_memory, run_member, torch_seed
 
 
 def build_lockstep(configs: list[Config]) -> tuple[DDPG, list]:
     """One batched agent and one pair of memory banks for every config (they share agent.*,
     env.* and memory.*), and one learner per config driving its member."""
     check_group(configs)
+    check_memory(configs[0], len(configs))
     probe = build_learner(configs[0])
     obs_dim, n_act = probe.agent.obs_dim, probe.agent.action_dim
     agent = DDPG(obs_dim, n_act, configs[0].agent, seed=[torch_seed(c) for c in configs])

@@ -28,7 +28,13 @@ import torch
 import yaml
 
 from arm_reach.agents import DDPG
-from arm_reach.agents.ddpg import MemberView, check_update, save_agent
+from arm_reach.agents.ddpg import (
+    MemberView,
+    check_device,
+    check_fits_memory,
+    check_update,
+    save_agent,
+)
 from arm_reach.config import (
     Config,
     ConfigError,
@@ -40,9 +46,11 @@ from arm_reach.config import (
     yaml_problem,
 )
 from arm_reach.env import check_target_size, load_physics, make_env, target_layout
+from arm_reach.env.layout import set_size
 from arm_reach.errors import RunExistsError
 from arm_reach.io import atomic_torch_save, atomic_write_text, read_csv, write_csv
 from arm_reach.memory import MemoryBank, ReplayMemory
+from arm_reach.resources import physical_memory
 from arm_reach.training.batched import drive_batched
 from arm_reach.training.evaluation import Evaluator
 from arm_reach.training.recording import save_traces
@@ -73,9 +81,7 @@ def build_learner(config: Config, agent: MemberView | None = None,
     """Environment, memories and random streams of a run; `agent` is its member of a shared
     multi-member agent (lockstep), or None for an agent of its own; `memories` its (main,
     local) rows of a group's memory banks, or None for memories of its own."""
-    if config.agent.device.startswith("cuda") and not torch.cuda.is_available():
-        raise ConfigError(f"agent.device: {config.agent.device!r} but this torch has no CUDA "
-                          "device; allowed here: 'cpu'")
+    check_device(config.agent)
     seeds = _seeds(config.seed)
     env = make_env(config.env.arm, seed=seeds["env"], config=config.env)
     obs_dim = env.observation_spec()["observation"].shape[0]
@@ -99,10 +105,37 @@ def story_order(config: Config, n_targets: int) -> np.ndarray:
     return order[: config.story.count or n_targets]
 
 
+def check_memory(config: Config, members: int = 1) -> None:
+    """Refuse, before anything is allocated, what this machine's memory cannot hold for
+    `members` runs of `config` (a lockstep group shares one agent): the networks
+    (`agent.hidden`), and the evaluation's environments, one per evaluated target (`layout`)."""
+    env = make_env(config.env.arm, seed=0, config=config.env)
+    check_fits_memory(env.observation_spec()["observation"].shape[0], env.action_spec().shape[0],
+                      config.agent, members)
+    total, ev = physical_memory(), config.evaluation
+    counts = {name: set_size(getattr(config.layout, name)) for name in ("train", "test")
+              if ev.every and getattr(ev, name)}
+    if total is None or not counts:
+        return
+    model, data = env.physics.model.ptr, env.physics.data.ptr
+    need = (model.nbuffer + data.nbuffer) * sum(counts.values()) * members  # at the least
+    if need > total:
+        name = max(counts, key=counts.get)
+        t = getattr(config.layout, name)
+        raise ConfigError(
+            f"layout.{name}: {counts[name]:,} targets ({len(t.radii)} radii x {t.azimuths} "
+            f"azimuths x {len(t.elevations_deg)} elevations), and evaluation holds one "
+            f"environment of arm {config.env.arm} per target evaluated: at least "
+            f"{need / 2**30:,.1f} GiB, more than this machine's {total / 2**30:.1f} GiB; "
+            f"allowed are fewer targets, or evaluation.{name}: false")
+
+
 def check_sizes(config: Config) -> None:
-    """Refuse, before anything is written, a target radius at which the run's first episode
-    would find no start pose: the largest the curriculum sets on its training targets, and
-    S_min on the targets evaluated."""
+    """Refuse, before anything is written, a run this machine's memory cannot hold
+    (`check_memory`), and a target radius at which the run's first episode would find no
+    start pose: the largest the curriculum sets on its training targets, and S_min on the
+    targets evaluated."""
+    check_memory(config)
     physics = load_physics(config.env.arm)
     train, test = target_layout(physics, config.layout)
     c = config.curriculum
@@ -185,6 +218,7 @@ def train(config: Config, run_dir: Path, resume: bool = False,
         raise ValueError(f"engine: allowed are {list(ENGINES)}, got {engine!r}")
     torch.set_num_threads(config.torch_threads)
     check_update(config.agent)
+    check_memory(config)
     learner = build_learner(config)
     run = run_member(learner, run_dir, resume, on_episode, on_story)
     if engine == "reference":
