@@ -337,18 +337,19 @@ def build_parser() -> argparse.ArgumentParser:
                    "lockstep groups, one process each")
     c.add_argument("--backend", choices=["local", "ray"], default="local",
                    help="local processes (default) or an existing Ray cluster")
-    c.add_argument("--address", help="Ray cluster address (default: RAY_ADDRESS or auto)")
+    c.add_argument("--address", help="Ray cluster address HOST:PORT (default: RAY_ADDRESS; "
+                   "one of the two is needed with --backend ray)")
     c.add_argument("--lockstep", action="store_true",
                    help="train the members in lockstep, --workers groups of them, each group "
-                   "in one process with one batched network (members must share agent.* and "
-                   "env.arm); the fastest way to run many members on one machine")
+                   "in one process with one batched network (members must share agent.*, env.* "
+                   "and memory.*); the fastest way to run many members on one machine")
     c.add_argument("--out", default="runs/compare", help="output folder (default runs/compare)")
     c.add_argument("--set", action="append", metavar="KEY.SUB=VALUE",
                    help="override a config value for every member (repeatable)")
     c.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     c.set_defaults(func=cmd_compare)
 
-    r = sub.add_parser("report", help="Figures 4-7 and results.md from a comparison folder")
+    r = sub.add_parser("report", help="Figures 4-9 and results.md from a comparison folder")
     r.add_argument("comparison", metavar="OUT_DIR")
     r.add_argument("--figures", help="folder for the PNGs (default: OUT_DIR)")
     r.set_defaults(func=cmd_report)
@@ -376,7 +377,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="run directory, agent file, or shipped agent name")
     v.add_argument("--out", help="MP4 path (default: videos/NAME.mp4, NAME the run folder's "
                    "name, COMPARISON_RUN for a comparison's run, RUN_story_NNNN for a story "
-                   "checkpoint, or the agent file's name)")
+                   "checkpoint, or the agent file's name; with --curriculum, NAME_storyK)")
     v.add_argument("--targets", help="train, test, all, or N targets spread over both "
                    "(default 8; not with --curriculum)")
     v.add_argument("--episodes", type=int, help="episodes per target (default 1; not with "

@@ -1,9 +1,10 @@
 """Configuration: YAML -> frozen dataclasses, checked before any work is done.
 
-Every number of `../shared/SPEC.md` is a default here. A YAML file may name a `base:` file
-(relative to itself, or a packaged config name) whose values it overrides, so configs compose
-rather than copy. Unknown keys, wrong types and out-of-range values raise `ConfigError`
-naming the dotted key and what is allowed.
+Every configurable number of `../shared/SPEC.md` is a default here (the control period is
+`arm_reach.env.CONTROL_TIMESTEP`; the timestep, links and joint ranges are in the MJCF). A
+YAML file may name a `base:` file (relative to itself, or a packaged config name) whose values
+it overrides, so configs compose rather than copy. Unknown keys, wrong types and out-of-range
+values raise `ConfigError` naming the dotted key and what is allowed.
 """
 
 from __future__ import annotations

@@ -1,4 +1,5 @@
-"""The paper's Figures 4 to 7 and a results table from a comparison's run directories.
+"""The paper's Figures 4 to 7, reliability and stories solved per story (Figures 8 and 9),
+and a results table from a comparison's run directories.
 
 Every curve is the mean over seeds with a 95 % bootstrap interval (resampling seeds).
 """

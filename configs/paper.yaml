@@ -10,9 +10,9 @@ curriculum:
   performance_threshold: 0.9
   window: 20
   s_min: 0.01
-  s_max: 0.06          # chosen by bench/controller_sweep.py (docs/RESULTS.md); SPEC: 0.04
-  delta_plus: 0.006     # SPEC: 0.004
-  delta_minus: 0.003    # SPEC: 0.002
+  s_max: 0.06          # SPEC section 4, chosen by bench/controller_sweep.py (docs/RESULTS.md)
+  delta_plus: 0.006
+  delta_minus: 0.003
 story:
   count: null          # all 72 training targets
   end_rule: consecutive   # 20 successes at s_min in a row (the paper's text, SPEC section 6)

@@ -5,9 +5,9 @@ controller with S_max = S_min, so all its episodes run at S_min and reach both m
 A run is a generator: each story asks for its episodes one at a time, by yielding an
 `Episode` request (answered with `(success, steps)`), so that the steps of an episode can be
 run by the reference loop here (`run_episode`, one member on its dm_control environment,
-driven by `drive`) or by the batched engine of `training.lockstep` (all members of a group
-stepped together). `run_episode` is itself a generator of the two agent calls of a step,
-`Act(obs)` (answered with the actor's noise-free action) and `Learn(batch)`.
+driven by `drive`) or by the batched engine of `training.batched` (all members of a lockstep
+group, or one run, stepped together). `run_episode` is itself a generator of the two agent
+calls of a step, `Act(obs)` (answered with the actor's noise-free action) and `Learn(batch)`.
 """
 
 from __future__ import annotations
