@@ -266,9 +266,9 @@ def _rules(runs: dict) -> str:
 def median_run(runs: list[dict], story: int) -> dict | None:
     """The run with the median test success at `story` (the lower of the two middle ones for
     an even count; ties broken by seed): the representative agent of a condition. Runs not
-    evaluated at that story are left out; None if no run was."""
+    evaluated at that story, or that did not reach it, are left out; None if no run was."""
     scored = [(float(r["stories"][story - 1]["test_success"] or "nan"), r["seed"], i)
-              for i, r in enumerate(runs)]
+              for i, r in enumerate(runs) if len(r["stories"]) >= story]
     ranked = sorted(s for s in scored if math.isfinite(s[0]))
     return runs[ranked[(len(ranked) - 1) // 2][2]] if ranked else None
 

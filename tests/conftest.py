@@ -2,8 +2,11 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "disable")  # only rendering tests need OpenGL
 
+from pathlib import Path  # noqa: E402
+
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
+import torch  # noqa: E402
 
 ARMS = ["arm_2dof", "arm_6dof", "jaco"]
 ARM_CONFIGS = {"arm_2dof": "paper", "arm_6dof": "arm_6dof", "jaco": "jaco"}
@@ -59,3 +62,18 @@ def ik(physics, target: np.ndarray, seed: int = 0, restarts: int = 8,
             q = np.clip(q + j.T @ np.linalg.solve(j @ j.T + 1e-4 * np.eye(3), err),
                         ranges[:, 0], ranges[:, 1])
     return None
+
+
+def assert_same_agent(a: Path, b: Path) -> None:
+    """Two agent files hold bit-identical networks and optimiser states."""
+    def tensors(x):
+        if isinstance(x, torch.Tensor):
+            return [x]
+        if isinstance(x, dict):
+            return [t for k in sorted(x) for t in tensors(x[k])]
+        if isinstance(x, (list, tuple)):
+            return [t for v in x for t in tensors(v)]
+        return []
+    ta, tb = (tensors(torch.load(p, weights_only=False)["agent"]) for p in (a, b))
+    assert len(ta) == len(tb) > 0
+    assert all(torch.equal(x, y) for x, y in zip(ta, tb))

@@ -51,12 +51,12 @@ def test_batched_transitions_equal_the_reference_ones():
     for i, config in enumerate(configs):
         ref = build_learner(config)
         stories.drive(stories.run_story(ref, 0, target), ref)
-        got = learners[i].local
-        assert len(got) == len(ref.local) > 0
-        for f in ("obs", "action", "reward", "next_obs", "terminal", "distance"):
-            np.testing.assert_array_equal(getattr(got, f)[:len(got)],
-                                          getattr(ref.local, f)[:len(got)], err_msg=f)
-        assert len(learners[i].main) == len(ref.main)
+        for name in ("local", "main"):
+            got, want = getattr(learners[i], name), getattr(ref, name)
+            assert len(got) == len(want) > 0, name
+            for f in ("obs", "action", "reward", "next_obs", "terminal", "distance"):
+                np.testing.assert_array_equal(getattr(got, f)[:len(got)],
+                                              getattr(want, f)[:len(got)], err_msg=f"{name}.{f}")
 
 
 def test_a_group_must_share_agent_env_and_memory_settings():

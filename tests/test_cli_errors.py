@@ -132,13 +132,9 @@ CASES = [  # (argv, exit code, what the message must name)
     (["report", "{in}/a_file"], 2, "a_file: a file; give a comparison folder"),
     (["report", "{in}/damaged_run", "--figures", "{in}/a_file"], 2, "--figures"),
     (["video", "arm_2dof_simplification", "--out", "{in}"], 2, "is a directory"),
-    (["video", "arm_2dof_simplification", "--targets", "1", "--camera", "nope", "--out",
-      "{tmp}/v.mp4"], None, "--camera: no camera 'nope' in the model; allowed are ['top'"),
     (["layout", "smoke", "--out", "{in}"], 2, "--out: {in} is a directory"),
     (["layout", "smoke", "--out", "{tmp}/fig.txt"], 2,
      "--out: a figure's file name ends in one of ["),
-    (["video", "{in}/lost_checkpoint", "--curriculum", "--story", "1", "--out", "{tmp}/v.mp4"],
-     None, "story_0001.npz: not a readable recording"),
     (["train", "smoke", "--out", ""], 2, "--out: an empty path; give a folder"),
     (["evaluate", "arm_2dof_simplification", "--out", " "], 2, "--out: an empty path"),
     (["video", "arm_2dof_simplification", "--out", ""], 2, "--out: an empty path"),
@@ -265,12 +261,7 @@ def test_bad_input_gives_one_line_and_leaves_nothing(tmp_path, capsys, monkeypat
     argv = [a.format(tmp=tmp_path, **{"in": src}) for a in argv]
     got = main(argv)
     err = capsys.readouterr().err.strip()
-    if code is None:  # rendering: 2 (bad size) where OpenGL works, 4 where it does not
-        assert got in (2, 4)
-        if got == 4:
-            return
-    else:
-        assert got == code
+    assert got == code
     needle = needle.format(tmp=tmp_path, **{"in": src})
     assert len(err.splitlines()) == 1 and needle in err, err  # one line, never glued to a bar
     assert err.startswith(f"arm-reach {argv[0]}: error:")
@@ -289,8 +280,23 @@ def test_a_mujoco_gl_value_that_mujoco_refuses_is_one_line(tmp_path, command):
     assert not (tmp_path / "x").exists()
 
 
+def _group_alive(pgid: int) -> bool:
+    """Whether a process of group `pgid` still runs (a zombie, waiting for its reaper, does
+    not: Linux's /proc, fields 3 and 5 of stat)."""
+    from pathlib import Path
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rpartition(")")[2].split()
+        except OSError:  # it ended while being read
+            continue
+        if int(fields[2]) == pgid and fields[0] != "Z":
+            return True
+    return False
+
+
 def _interrupt(cmd, tmp_path, wait_for, timeout=120):
-    """Start `cmd`, wait until `wait_for()` holds, Ctrl-C its process group; its result."""
+    """Start `cmd`, wait until `wait_for()` holds, Ctrl-C its process group; its result, and
+    whether any process of its group outlived it by more than a few seconds."""
     import signal
     import time
     proc = subprocess.Popen([sys.executable, "-m", "arm_reach.cli", *cmd],
@@ -300,9 +306,15 @@ def _interrupt(cmd, tmp_path, wait_for, timeout=120):
     while time.time() < deadline and not wait_for() and proc.poll() is None:
         time.sleep(0.05)
     os.killpg(proc.pid, signal.SIGINT)
-    t = time.time()
     _, err = proc.communicate(timeout=60)
-    return proc.returncode, err, time.time() - t
+    for _ in range(100):  # workers may take a moment to see the signal
+        if not _group_alive(proc.pid):
+            break
+        time.sleep(0.1)
+    lingering = _group_alive(proc.pid)
+    if lingering:
+        os.killpg(proc.pid, signal.SIGKILL)
+    return proc.returncode, err, lingering
 
 
 @pytest.mark.parametrize("early", [True, False])
@@ -326,9 +338,9 @@ def test_ctrl_c_in_train_names_the_run_to_resume(tmp_path, early):
 
 def test_ctrl_c_stops_a_local_compare(tmp_path):
     out = tmp_path / "cmp"
-    code, err, took = _interrupt(["compare", "smoke", "--seeds", "2", "--out", str(out), "-q"],
-                                 tmp_path, lambda: any(out.glob("*/config.yaml")))
-    assert code == 130 and took < 60, err  # its worker processes stop with it
+    code, err, lingering = _interrupt(["compare", "smoke", "--seeds", "2", "--out", str(out),
+                                       "-q"], tmp_path, lambda: any(out.glob("*/config.yaml")))
+    assert code == 130 and not lingering, err  # its worker processes stop with it
     assert "Traceback" not in err and "the same compare command again resumes" in err
 
 

@@ -8,9 +8,12 @@ import time
 from pathlib import Path
 
 import pytest
+import torch
+from conftest import assert_same_agent
 
 from arm_reach.cli import main
 from arm_reach.compare import members
+from arm_reach.config import ConfigError
 from arm_reach.io import read_csv
 from arm_reach.training.run import train
 
@@ -103,9 +106,15 @@ def test_compare_resumes_a_killed_member(tmp_path):
     os.killpg(proc.pid, signal.SIGKILL)  # the command and its worker processes
     proc.wait()
     assert not (run / "agent.pt").exists()
+    ckpt = run / "checkpoint.pt"  # (absent if the kill came before story 1's)
+    kept = torch.load(ckpt, weights_only=False)["next_story"] if ckpt.is_file() else 0
+    before = read_csv(run / "stories.csv")
     assert main([*args, "--out", str(out)]) == 0
+    after = read_csv(run / "stories.csv")
+    assert after[:kept] == before[:kept]  # resumed, not run again: even wall_s is kept
     strip = lambda rows: [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]  # noqa
-    assert strip(read_csv(run / "stories.csv")) == strip(read_csv(ref / "stories.csv"))
+    assert strip(after) == strip(read_csv(ref / "stories.csv"))
+    assert_same_agent(run / "agent.pt", ref / "agent.pt")
 
 
 def test_compare_refuses_bad_arguments(capsys, tmp_path):
@@ -113,7 +122,7 @@ def test_compare_refuses_bad_arguments(capsys, tmp_path):
     assert "allowed are ['baseline', 'simplification']" in capsys.readouterr().err
     assert main(["compare", "smoke", "--seeds", "0", "--out", str(tmp_path)]) == 2
     assert main(["report", str(tmp_path / "empty")]) == 2
-    with pytest.raises(Exception, match="agent.bogus"):
+    with pytest.raises(ConfigError, match="agent.bogus"):
         members("smoke", 1, ["baseline"], ["agent.bogus=1"])
 
 
@@ -172,6 +181,7 @@ def test_lockstep_members_write_the_runs_that_train_writes(tmp_path, workers):
         assert strip(read_csv(out / m.name / "stories.csv")) == strip(
             read_csv(ref / "stories.csv")), m.name
         assert (out / m.name / "episodes.csv").read_text() == (ref / "episodes.csv").read_text()
+        assert_same_agent(out / m.name / "agent.pt", ref / "agent.pt")
 
 
 def test_first_seed_names_and_seeds_the_members():

@@ -74,6 +74,14 @@ def test_mas_is_eq1():
     assert ctl.mas() == pytest.approx(3 / 4)  # the last 4 (the window): 1, 1, 1, 0
 
 
+def test_mas_over_a_window_not_yet_full_counts_the_missing_episodes_as_failures():
+    """Eq. 1 sums over the window and divides by its length W, so two successes in a row do not
+    make MAS 1 before W episodes have run (with E_thr >= W, as in the paper's 20 and 20, the
+    window is full before the size first adapts)."""
+    _, ctl = run([1, 1])
+    assert ctl.mas() == pytest.approx(2 / 4)
+
+
 def test_state_round_trip():
     _, ctl = run([0, 0, 0, 0, 1, 1])
     other = TargetSizeController(C, S)

@@ -129,16 +129,16 @@ def test_members_learn_independently():
     multi = DDPG(7, 2, CFG, seed=[4, 5, 6])
     single = DDPG(7, 2, CFG, seed=5)
     for p, q in zip(multi.actor.params(), single.actor.params()):
-        torch.testing.assert_close(p[1:2], q)
+        assert torch.equal(p[1:2], q)
     for _ in range(3):
         c_multi, _ = multi.update(b)
         c_single, _ = single.update(Batch(*(x[1] for x in b)))
-        assert c_multi[1] == pytest.approx(c_single[0], rel=1e-5)
+        assert c_multi[1] == c_single[0]
     for name in ("actor", "critic", "actor_target", "critic_target"):
         for p, q in zip(getattr(multi, name).params(), getattr(single, name).params()):
-            torch.testing.assert_close(p[1:2], q)
+            assert torch.equal(p[1:2], q)
     obs = rng.standard_normal((5, 7))
-    np.testing.assert_allclose(multi.member(1).act(obs), single.act(obs), rtol=1e-5, atol=1e-6)
+    np.testing.assert_array_equal(multi.member(1).act(obs), single.act(obs))
 
 
 def test_masked_members_do_not_change():

@@ -73,8 +73,11 @@ def test_stable_baselines3_ddpg_trains_on_it():
     env = gym.make("ArmReach-v0", targets="train", max_steps=100)
     model = sb3.DDPG("MlpPolicy", env, learning_starts=64, batch_size=64, seed=0,
                      policy_kwargs={"net_arch": [32]}, verbose=0)
+    before = [p.detach().clone() for p in model.actor.parameters()]
     model.learn(total_timesteps=300)
     assert model.num_timesteps == 300
+    # it learned from the environment's transitions: 300 - 64 gradient steps moved the actor
+    assert any(not (a == p.detach()).all() for a, p in zip(before, model.actor.parameters()))
     action, _ = model.predict(env.reset(seed=0)[0], deterministic=True)
     assert env.action_space.contains(action)
 

@@ -28,7 +28,7 @@ def test_sampling_draws_only_filled_slots():
 
 
 def test_sampling_an_empty_memory_fails():
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="empty memory"):
         ReplayMemory(4, 3, 2).sample(2, np.random.default_rng(0))
 
 

@@ -129,6 +129,31 @@ def test_no_opengl_gives_one_message_and_no_file(smoke_run, tmp_path, env):
     assert list(tmp_path.iterdir()) == []  # no partial MP4, no temporary file
 
 
+@needs_egl
+@pytest.mark.parametrize("what", ["camera", "recording"])
+def test_bad_input_found_after_opengl_is_one_line_and_no_file(smoke_run, tmp_path, what):
+    """The checks that need the model or the recording run after OpenGL is probed (MuJoCo must
+    not load before it), so they are tested here, where rendering works."""
+    if what == "camera":
+        args, needle = [str(smoke_run), "--targets", "1", "--camera", "nope"], (
+            "--camera: no camera 'nope' in the model; allowed are ['top'")
+    else:
+        run = tmp_path / "run"
+        run.mkdir()
+        (run / "config.yaml").write_text((smoke_run / "config.yaml").read_text())
+        (run / "recordings").mkdir()
+        (run / "recordings" / "story_0001.npz").write_bytes(b"PK\x03\x04 cut short")
+        args, needle = [str(run), "--curriculum", "--story", "1"], (
+            "story_0001.npz: not a readable recording")
+    mp4 = tmp_path / "v.mp4"
+    proc = subprocess.run([sys.executable, "-m", "arm_reach.cli", "video", *args, "--out",
+                           str(mp4)], env=ENV_EGL, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 2, proc.stderr
+    err = proc.stderr.strip()
+    assert len(err.splitlines()) == 1 and needle in err and "Traceback" not in err, err
+    assert not mp4.exists() and not list(tmp_path.glob("*.mp4*"))
+
+
 def test_size_must_be_a_multiple_of_16():
     from arm_reach.render import make_renderer
     with pytest.raises(ValueError, match="multiple of 16"):

@@ -9,6 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+import yaml
+from conftest import assert_same_agent
 
 from arm_reach.cli import main
 from arm_reach.config import dump_config, load_config
@@ -162,6 +164,57 @@ def test_same_seed_same_run(tmp_path, update):
     assert (a / "episodes.csv").read_text() != (c / "episodes.csv").read_text()
 
 
+def test_the_main_memory_carries_over_and_each_story_starts_its_local_one_from_it(tmp_path):
+    """Algorithm 1 across stories, from the run's own records: R_M is never cleared, and gains
+    exactly the steps of the episodes at S_min; R_L starts each story as a copy of R_M and
+    gains every step of the story (memories far from full)."""
+    config = load_config("smoke", ["story.count=3"])
+    run = train(config, tmp_path / "run")
+    stories_ = read_csv(run / "stories.csv")
+    episodes = read_csv(run / "episodes.csv")
+    main_before = 0
+    for row in stories_:
+        mine = [e for e in episodes if e["story"] == row["story"]]
+        at_min = sum(int(e["steps"]) for e in mine
+                     if abs(float(e["target_size"]) - config.curriculum.s_min) < 1e-9)
+        assert int(row["main_memory"]) == main_before + at_min
+        assert int(row["local_memory"]) == main_before + sum(int(e["steps"]) for e in mine)
+        main_before = int(row["main_memory"])
+    assert main_before < config.memory.capacity and main_before > 0
+
+
+@pytest.mark.parametrize("relabel", [True, False])
+def test_relabelled_batches_score_every_transition_at_one_size(tmp_path, monkeypatch, relabel):
+    """memory.relabel_size reaches the update: in every mini-batch, reward +10 and terminal
+    mark exactly the transitions within one radius of the target (the running episode's
+    size). Without it, successes stored at larger sizes break that in some batch."""
+    from arm_reach.agents import DDPG
+    from arm_reach.memory import MemoryBank
+    seen = []
+    update, gather = DDPG.update, MemoryBank.gather
+
+    def spy(self, batch, mask=None):
+        seen.append((np.array(batch.reward).ravel(), np.array(batch.terminal).ravel(),
+                     np.array(batch.distance).ravel()))
+        return update(self, batch, mask)
+    monkeypatch.setattr(DDPG, "update", spy)
+    # the stored distances, also where the run itself does not need them
+    monkeypatch.setattr(MemoryBank, "gather", lambda self, idx, distance=True: gather(
+        self, idx, distance=True))
+    # sizes from 0.02 to 0.15 m, and batches large enough to hold a rare success
+    train(load_config("smoke", ["story.count=2", f"memory.relabel_size={str(relabel).lower()}",
+                                "story.max_episodes=30", "curriculum.s_min=0.02",
+                                "curriculum.s_max=0.15", "curriculum.delta_plus=0.065",
+                                "agent.batch_size=128"]), tmp_path / "run")
+    one_size = []
+    for reward, terminal, distance in seen:
+        np.testing.assert_array_equal(terminal, (reward == 10.0).astype(np.float32))
+        hit, miss = distance[reward == 10.0], distance[reward != 10.0]
+        one_size.append(not (len(hit) and len(miss)) or hit.max() < miss.min())
+    assert len(seen) > 100
+    assert all(one_size) == relabel
+
+
 @pytest.mark.parametrize("update", ["torch", "native"])
 def test_resume_after_sigkill_gives_the_same_run(tmp_path, update):
     overrides = ["story.count=4", f"agent.update={update}"]
@@ -179,12 +232,16 @@ def test_resume_after_sigkill_gives_the_same_run(tmp_path, update):
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     assert not (run / "agent.pt").exists()  # killed before the end
-    done = len(read_csv(run / "stories.csv"))
-    assert 1 <= done < 4
+    before = read_csv(run / "stories.csv")
+    assert 1 <= len(before) < 4
+    kept = torch.load(run / "checkpoint.pt", weights_only=False)["next_story"]
+    assert kept >= 1  # the kill came after story 2's agent file, so story 1's checkpoint
     assert main(["train", "--resume", str(run), "-q"]) == 0
-    assert without_wall(read_csv(run / "stories.csv")) == without_wall(
-        read_csv(ref / "stories.csv"))
+    after = read_csv(run / "stories.csv")
+    assert after[:kept] == before[:kept]  # resumed, not run again: even wall_s is kept
+    assert without_wall(after) == without_wall(read_csv(ref / "stories.csv"))
     assert (run / "episodes.csv").read_text() == (ref / "episodes.csv").read_text()
+    assert_same_agent(run / "agent.pt", ref / "agent.pt")
 
 
 @pytest.mark.parametrize("override,needle", [
@@ -252,7 +309,7 @@ def test_yaml_merge_keys_work_and_a_key_given_twice_does_not():
     from arm_reach.config import read_yaml
     text = "d: &d {gamma: 0.9, tau: 0.5}\nagent:\n  <<: *d\n  tau: 0.01\n"
     assert read_yaml(text)["agent"] == {"gamma": 0.9, "tau": 0.01}  # the override wins
-    with pytest.raises(Exception, match="the key 'tau' is given twice"):
+    with pytest.raises(yaml.YAMLError, match="the key 'tau' is given twice"):
         read_yaml("agent:\n  tau: 0.1\n  tau: 0.2\n")
     for name in ("paper", "smoke", "quick"):  # what dump_config writes reads back
         config = load_config(name)

@@ -1,0 +1,88 @@
+"""The report's statistics, on a comparison folder written by hand: every figure in its table
+can be worked out from the rows below."""
+
+import math
+
+import numpy as np
+import pytest
+
+from arm_reach.config import dump_config, load_config
+from arm_reach.io import write_csv
+from arm_reach.report import bootstrap_ci, median_run, ratio_ci, report
+
+STORY = ["story", "target_index", "episodes", "steps", "cum_steps", "solved", "reliability",
+         "train_success", "test_success", "wall_s"]
+
+
+def write_run(folder, name, rows):
+    """A run folder: its config, stories.csv from (steps, solved, reliability, train, test)
+    per story (60 s each), and one episode per story."""
+    run = folder / name
+    run.mkdir(parents=True)
+    condition = name.split("_seed")[0]
+    seed = int(name.split("_seed")[1])
+    (run / "config.yaml").write_text(dump_config(load_config(
+        "smoke", [f"curriculum.condition={condition}", f"seed={seed}"])))
+    cum, stories, episodes = 0, [], []
+    for k, (steps, solved, rel, train, test) in enumerate(rows, start=1):
+        cum += steps
+        stories.append({"story": k, "target_index": 0, "episodes": 1, "steps": steps,
+                        "cum_steps": cum, "solved": solved, "reliability": rel,
+                        "train_success": train, "test_success": test, "wall_s": 60})
+        episodes.append({"story": k, "episode": 1, "target_size": 0.01, "success": solved,
+                         "phase": "adapt"})
+    write_csv(run / "stories.csv", STORY, stories)
+    write_csv(run / "episodes.csv", ["story", "episode", "target_size", "success", "phase"],
+              episodes)
+
+
+@pytest.fixture
+def comparison(tmp_path):
+    out = tmp_path / "cmp"
+    # the baseline: 100 + 100 steps to story 2 in both runs, nothing solved; seed 1 has a
+    # third story, which the table (taken at story 2, the last every run reached) leaves out
+    write_run(out, "baseline_seed0", [(100, 0, "", 0.25, 0.5), (100, 0, "", 0.25, 0.5)])
+    write_run(out, "baseline_seed1", [(100, 0, "", 0.25, 0.5), (100, 0, "", 0.25, 0.5),
+                                      (500, 1, 0.1, 0.9, 0.9)])
+    # simplification: half the steps, story 1 solved with reliability 0.8 in both runs
+    write_run(out, "simplification_seed0", [(50, 1, 0.8, 0.5, 0.25), (50, 0, "", 0.5, 0.25)])
+    write_run(out, "simplification_seed1", [(50, 1, 0.8, 0.5, 0.75), (50, 0, "", 0.5, 0.75)])
+    return out
+
+
+def test_the_table_is_taken_at_the_last_story_every_run_reached(comparison, tmp_path):
+    text = report(comparison, figures=tmp_path / "fig").read_text()
+    # condition, runs (done), story, cumulative steps, train, test, unsolved, reliability,
+    # wall time per run (all its stories, so the baseline's runs took 2 and 3 minutes)
+    assert ("| baseline | 2 (0) | 2 | 200 [200, 200] | 0.25 [0.25, 0.25] | 0.50 [0.50, 0.50] "
+            "| 2.0 [2.0, 2.0] | - | 2.5 [2.0, 3.0] |") in text
+    assert ("| simplification | 2 (0) | 2 | 100 [100, 100] | 0.50 [0.50, 0.50] "
+            "| 0.50 [0.25, 0.75] | 1.0 [1.0, 1.0] | 0.80 [0.80, 0.80] | 2.0 [2.0, 2.0] |") in text
+    assert "simplification / baseline: **0.50** [0.50, 0.50]" in text
+    # per story: story 3 only the baseline's seed 1 reached
+    assert "| 1 | 0/2, 100, - | 2/2, 50, 0.80 |" in text
+    assert "| 3 | 1/1, 500, 0.10 | - |" in text
+    assert "`baseline_seed1` 3" in text and "`simplification_seed0` 2" in text
+    for n in range(4, 10):
+        assert any((tmp_path / "fig").glob(f"figure{n}_*.png"))
+
+
+def test_median_run_is_the_lower_middle_by_test_success(comparison):
+    from arm_reach.report import load_runs
+    runs = load_runs(comparison)
+    assert median_run(runs["simplification"], 2)["seed"] == 0  # 0.25 and 0.75: the lower
+    assert median_run(runs["baseline"], 3)["seed"] == 1  # the only run with a story 3
+    assert median_run(runs["baseline"][:1], 3) is None  # seed 0 did not reach it
+
+
+def test_bootstrap_and_ratio_intervals():
+    rng = np.random.default_rng(0)
+    assert bootstrap_ci(np.full(5, 3.0), rng) == (3.0, 3.0)
+    assert bootstrap_ci(np.array([7.0]), rng) == (7.0, 7.0)
+    assert bootstrap_ci(np.array([1.0, np.nan]), rng) == (1.0, 1.0)  # NaN dropped
+    assert all(math.isnan(x) for x in bootstrap_ci(np.array([np.nan]), rng))
+    lo, hi = bootstrap_ci(np.arange(100.0), rng)
+    assert lo < 49.5 < hi and hi - lo < 30  # about +-1.96 * 29 / 10
+    a, b = np.array([1.0, 2.0, 3.0]), np.array([4.0, 4.0, 4.0])
+    r, lo, hi = ratio_ci(a, b, rng)
+    assert r == 0.5 and 0.25 <= lo < 0.5 < hi <= 0.75  # resampled means lie in [1, 3] / 4
