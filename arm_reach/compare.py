@@ -158,9 +158,10 @@ def compare(todo: list[Member], out: Path, workers: int = 2, backend: str = "loc
         check_update(todo[0].config.agent)  # a C build that cannot be made fails here
     check_existing(todo, out)
     if todo:
-        from arm_reach.training.run import check_sizes
-        for m in todo:  # an arm that cannot be loaded, or a target too large, fails here
-            if m.status(out) != "done":
+        from arm_reach.training.run import check_memory, check_sizes
+        for m in todo:  # an arm that cannot be loaded, a target too large, or a run that
+            if m.status(out) != "done":  # the machine's memory cannot hold fails here
+                check_memory(m.config)
                 check_sizes(m.config)
     out.mkdir(parents=True, exist_ok=True)
     t = time.perf_counter()

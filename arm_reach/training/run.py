@@ -131,11 +131,9 @@ def check_memory(config: Config, members: int = 1) -> None:
 
 
 def check_sizes(config: Config) -> None:
-    """Refuse, before anything is written, a run this machine's memory cannot hold
-    (`check_memory`), and a target radius at which the run's first episode would find no
-    start pose: the largest the curriculum sets on its training targets, and S_min on the
-    targets evaluated."""
-    check_memory(config)
+    """Refuse, before anything is written, a target radius at which the run's first episode
+    would find no start pose: the largest the curriculum sets on its training targets, and
+    S_min on the targets evaluated."""
     physics = load_physics(config.env.arm)
     train, test = target_layout(physics, config.layout)
     c = config.curriculum
