@@ -111,8 +111,10 @@ def cmd_train(args: argparse.Namespace) -> int:
     finally:
         for b in bars:
             b.close()
+    from arm_reach.io import read_json
+    metrics = read_json(run_dir / "metrics.json")
     print(f"run written to {run_dir}")
-    print(json.dumps(json.loads((run_dir / "metrics.json").read_text()), indent=2))
+    print(json.dumps(metrics, indent=2))
     return 0
 
 
@@ -167,7 +169,7 @@ def cmd_video(args: argparse.Namespace) -> int:
                              "recorded in the story)")
     from arm_reach.io import check_out
     if args.out is not None:
-        check_out(args.out, "--out")
+        check_out(args.out, "--out", suffix=".mp4")  # render.py writes H.264 in MP4
     check_size(args.size)
     if args.curriculum:
         if not (Path(args.source) / "config.yaml").is_file():
@@ -420,6 +422,18 @@ _CONFIG_KEY = re.compile(r"\b(env|layout|curriculum|story|memory|agent|evaluatio
                          r"\.[a-z_]+")
 
 
+def _in_a_run(filename) -> bool:
+    """Whether a file error's path lies in a run directory that has begun (one with a
+    config.yaml), so that a resume has something to keep."""
+    if not filename:
+        return False
+    path = Path(os.fsdecode(filename)).absolute()
+    try:
+        return any((p / "config.yaml").is_file() for p in (path, *path.parents))
+    except OSError:
+        return False
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     try:
@@ -462,7 +476,7 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as e:  # a file that cannot be read or written: permissions, a folder
         where = f"{e.filename}: " if e.filename else ""
         kept = ("; finished stories are kept, and the same command resumes the rest"
-                if args.command in ("train", "compare") else "")
+                if args.command in ("train", "compare") and _in_a_run(e.filename) else "")
         print(f"arm-reach {args.command}: error: {where}{e.strerror or e}{kept}",
               file=sys.stderr)
         return EXIT_BAD_INPUT if e.errno in _BAD_PATH else 1

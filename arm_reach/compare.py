@@ -9,6 +9,7 @@ from __future__ import annotations
 import logging
 import multiprocessing as mp
 import time
+import zipfile
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
@@ -66,6 +67,18 @@ def check_existing(todo: list[Member], out: Path) -> None:
     from arm_reach.training.run import load_run_config
     if not todo or not out.is_dir():
         return
+    for m in todo:  # what each member's run would find only once the members before it ran
+        d = out / m.name
+        if d.exists() and not d.is_dir():
+            raise ValueError(f"--out: {d} exists and is a file, where the run folder of "
+                             f"{m.name} belongs; move it, or give a new --out")
+        if d.is_dir() and not (d / "config.yaml").is_file() and any(d.iterdir()):
+            raise ValueError(f"--out: {d} is not a run folder (no config.yaml) and not empty; "
+                             "move it, or give a new --out")
+        for name in ("checkpoint.pt", "agent.pt"):
+            if (d / name).exists() and not zipfile.is_zipfile(d / name):
+                raise ValueError(f"{d / name}: not a torch file (damaged, empty or a folder); "
+                                 f"move {d} out of {out}, or give a new --out")
     for d in sorted(out.iterdir()):
         if run_name(d.name) and (d / "config.yaml").is_file():
             changed = member_differences(load_run_config(d), todo[0].config)

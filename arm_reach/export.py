@@ -9,8 +9,12 @@ import platform
 import time
 from pathlib import Path
 
-from arm_reach.io import atomic_write_bytes, atomic_write_text
+from arm_reach.io import atomic_write_bytes, atomic_write_text, check_out, read_json
 from arm_reach.report import load_runs, median_run, run_name
+
+# keys that say how a run was computed, not what it learned (an agent written before
+# agent.update existed holds none)
+HOW_RUN = {"agent.update", "agent.compile", "agent.device", "torch_threads"}
 
 
 def choose(comparison: Path, condition: str, member: str | None = None) -> tuple[dict, list]:
@@ -53,14 +57,23 @@ def choose(comparison: Path, condition: str, member: str | None = None) -> tuple
 def export(comparison: Path, condition: str, out: Path, member: str | None = None) -> dict:
     """Write OUT (.pt), OUT.yaml and OUT.json for the chosen run; returns the JSON's content."""
     from arm_reach.agents import load_agent
-    out = Path(out)
-    if out.suffix != ".pt":
-        raise ValueError(f"--out: an agent file's name ends in .pt, got {out.name!r}")
+    from arm_reach.config import describe, differences
+    from arm_reach.training.run import load_run_config
+    out = check_out(out, "--out", suffix=".pt")
+    for beside in (out.with_suffix(".yaml"), out.with_suffix(".json")):
+        check_out(beside, "--out")  # all three are checked before any is written
     run, pool = choose(Path(comparison), condition, member)
     agent_file = run["dir"] / "agent.pt"
-    load_agent(agent_file)  # a damaged agent file fails here, before anything is written
+    # a damaged agent file, or one of another run, fails here, before anything is written
+    _, agent_config = load_agent(agent_file)
+    changed = {k: v for k, v in differences(agent_config, load_run_config(run["dir"])).items()
+               if k not in HOW_RUN}
+    if changed:
+        raise ValueError(f"{agent_file}: not the agent of the run in {run['dir']}: its config "
+                         f"differs from the run's config.yaml ({describe(changed)}; 'there' is "
+                         "the agent file)")
     metrics_file = run["dir"] / "metrics.json"
-    metrics = json.loads(metrics_file.read_text()) if metrics_file.is_file() else {}
+    metrics = read_json(metrics_file) if metrics_file.is_file() else {}
     final = {r["dir"].name: float(r["stories"][-1]["test_success"] or "nan") for r in pool}
     info = {
         "comparison": str(Path(comparison).absolute()),

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import errno
 import io
 import os
 import tempfile
@@ -23,27 +24,69 @@ def atomic_path(path: Path, suffix: str = ".tmp") -> Iterator[Path]:
     """A temporary path beside `path` to write to; it replaces `path` only if the block ends
     without an error, and is removed otherwise."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=suffix)
+    with _naming(path):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=suffix)
     os.close(fd)
     try:
         yield Path(tmp)
         os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual mode
-        os.replace(tmp, path)
+        with _naming(path):
+            if path.is_dir():
+                raise IsADirectoryError(errno.EISDIR, "a folder, where a file belongs",
+                                        str(path))
+            os.replace(tmp, path)
     finally:
         Path(tmp).unlink(missing_ok=True)
 
 
-def check_out(path: Path | str, flag: str, folder: bool = False) -> Path:
+@contextlib.contextmanager
+def _naming(path: Path) -> Iterator[None]:
+    """A file error while writing `path` names `path`, not the temporary file beside it."""
+    try:
+        yield
+    except OSError as e:
+        if e.filename is None or Path(e.filename).parent != path.parent or e.filename == str(path):
+            raise
+        raise type(e)(e.errno, e.strerror, str(path)) from None
+
+
+# the files a run directory holds (`training.run`), which no other command may write over
+RUN_FILES = ("config.yaml", "episodes.csv", "stories.csv", "checkpoint.pt", "agent.pt",
+             "metrics.json")
+
+
+def _run_file(path: Path) -> bool:
+    """Whether `path` is one of a run directory's own files (or in its checkpoints/ or
+    recordings/ folder)."""
+    if path.name in RUN_FILES and (path.parent / "config.yaml").is_file():
+        return True
+    return (path.parent.name in ("checkpoints", "recordings")
+            and (path.parent.parent / "config.yaml").is_file())
+
+
+def check_out(path: Path | str, flag: str, folder: bool = False,
+              reads: tuple[Path | str, ...] = (), suffix: str | None = None) -> Path:
     """Refuse, before any work, an output path that cannot be written: a folder where a file is
-    wanted (or a file where a folder is), a parent that is a file, or an empty path. Returns
-    the path."""
+    wanted (or a file where a folder is), a parent that is a file or cannot be written, an
+    empty path, a file path ending in "/", one of a run directory's own files, a file the
+    command reads (`reads`), or a name that does not end in `suffix`. Returns the path."""
     if not str(path).strip():
         raise ValueError(f"{flag}: an empty path; give a {'folder' if folder else 'file'}")
+    if not folder and str(path).endswith(("/", os.sep)):
+        raise ValueError(f"{flag}: {path} ends in '/', the name of a folder; give the path "
+                         "of a file")
     path = Path(path)
+    if not folder and path.is_file():
+        if any(path.resolve() == Path(r).resolve() for r in reads):
+            raise ValueError(f"{flag}: {path} is the file this command reads; give another "
+                             "path")
+        if _run_file(path.resolve()):
+            raise ValueError(f"{flag}: {path} is a file of the run directory "
+                             f"{path.resolve().parent}; give a path outside the run's own files")
     if folder and path.exists() and not path.is_dir():
         raise ValueError(f"{flag}: {path} exists and is a file; give a folder")
-    if folder and path.is_dir() and not os.access(path, os.W_OK | os.X_OK):
+    if folder and path.is_dir() and not _writable(path):
         raise ValueError(f"{flag}: {path} is not writable")
     if not folder and path.is_dir():
         raise ValueError(f"{flag}: {path} is a directory; give the path of a file")
@@ -51,10 +94,24 @@ def check_out(path: Path | str, flag: str, folder: bool = False) -> Path:
         if parent.exists():
             if not parent.is_dir():
                 raise ValueError(f"{flag}: {parent} is a file, so {path} cannot be made")
-            if not os.access(parent, os.W_OK | os.X_OK):
+            if not _writable(parent):
                 raise ValueError(f"{flag}: {parent} is not writable")
             break
+    if suffix is not None and path.suffix.lower() != suffix:
+        raise ValueError(f"{flag}: the file's name must end in {suffix}, got {path.name!r}")
     return path
+
+
+def _writable(folder: Path) -> bool:
+    """Whether a file can be made in `folder`, tried (permissions alone say yes to root on
+    /sys or /proc)."""
+    if not os.access(folder, os.W_OK | os.X_OK):
+        return False
+    try:
+        with tempfile.TemporaryFile(dir=folder):
+            return True
+    except OSError:
+        return False
 
 
 def _atomic(path: Path, write) -> None:
@@ -85,9 +142,10 @@ def write_csv(path: Path, columns: list[str], rows: Iterable[dict]) -> None:
     atomic_write_text(path, buf.getvalue())
 
 
-def read_csv(path: Path) -> list[dict]:
-    """The rows of a CSV file with a header; a row with more or fewer fields than the header
-    (a file cut short or edited by hand) is refused, naming its line."""
+def read_csv(path: Path, columns: list[str] | None = None) -> list[dict]:
+    """The rows of a CSV file with a header (which must be `columns`, if given); a row with
+    more or fewer fields than the header (a file cut short or edited by hand) is refused,
+    naming its line."""
     path = Path(path)
     if path.is_dir():
         raise ValueError(f"{path}: a folder, where a CSV file belongs")
@@ -95,12 +153,74 @@ def read_csv(path: Path) -> list[dict]:
         raise FileNotFoundError(f"{path}: missing")
     try:
         with open(path, newline="") as f:
-            rows = list(csv.DictReader(f))
+            reader = csv.DictReader(f)
+            rows = list(reader)
+            header = list(reader.fieldnames or [])
     except (UnicodeDecodeError, csv.Error) as e:
         raise ValueError(f"{path}: not a CSV text file ({type(e).__name__}); the file is "
                          "damaged") from None
+    if columns is not None and header != list(columns):
+        extra = [c for c in header if c not in columns]
+        missing = [c for c in columns if c not in header]
+        what = (f"an unknown column {extra[0]!r}" if extra else
+                f"no column {missing[0]!r}" if missing else "its columns in another order")
+        raise ValueError(f"{path}: the header has {what}; expected {','.join(columns)}; the "
+                         "file is damaged")
     for line, row in enumerate(rows, start=2):
         if None in row or None in row.values():
             raise ValueError(f"{path}: line {line} has {'more' if None in row else 'fewer'} "
                              "fields than the header; the file is damaged")
     return rows
+
+
+def read_json(path: Path | str) -> dict:
+    """A JSON file this library wrote that holds a mapping (metrics.json); a damaged one is one
+    error naming it."""
+    import json
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        raise ValueError(f"{path}: not valid JSON ({e}); the file is damaged") from None
+    if not isinstance(data, dict):
+        raise ValueError(f"{path}: holds a {type(data).__name__}, where a mapping belongs; the "
+                         "file is damaged")
+    return data
+
+
+def _numpy_globals() -> list:
+    """What a checkpoint's numpy arrays need to be rebuilt (random states, memories)."""
+    import numpy as np
+    core = getattr(np, "_core", None) or np.core
+    kinds = (np.bool_, np.int8, np.int16, np.int32, np.int64, np.uint8, np.uint16, np.uint32,
+             np.uint64, np.float16, np.float32, np.float64)
+    return [core.multiarray._reconstruct, np.ndarray, np.dtype, *{type(np.dtype(k)) for k in kinds}]
+
+
+def load_torch(path: Path | str, what: str, map_location: str = "cpu") -> Any:
+    """A torch file this library wrote (an agent or a checkpoint), loaded without running code
+    from it: tensors, numpy arrays and plain data only. A missing file, a folder, a file that
+    cannot be read, or one that is damaged or holds other objects is one error naming it."""
+    import pickle
+    import warnings
+
+    import torch
+    path = Path(path)
+    if path.is_dir():
+        raise ValueError(f"{path}: a folder, where {what} belongs")
+    if not path.is_file():
+        raise FileNotFoundError(f"{what} not found: {path}")
+    with open(path, "rb") as f:  # a file that cannot be read is the OSError of its path
+        try:
+            with warnings.catch_warnings(), torch.serialization.safe_globals(_numpy_globals()):
+                warnings.simplefilter("ignore")
+                return torch.load(f, map_location=map_location, weights_only=True)
+        except pickle.UnpicklingError as e:
+            if "Weights only load failed" not in str(e):
+                raise ValueError(f"{path}: not {what} (damaged: {e})") from None
+            raise ValueError(f"{path}: not {what}: it holds objects other than tensors, arrays "
+                             "and plain data, and loading it could run code, so it was refused"
+                             ) from None
+        except Exception as e:  # a truncated, empty or foreign file
+            raise ValueError(f"{path}: not {what} ({type(e).__name__}: "
+                             f"{str(e).splitlines()[0] if str(e) else 'damaged'})") from None

@@ -14,20 +14,23 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from arm_reach.io import atomic_write_text, read_csv
+from arm_reach.io import atomic_write_text, check_out, read_csv
 
+FIGURES = ("figure4_target_size.png", "figure5_train_success.png", "figure6_test_success.png",
+           "figure7_cum_steps.png", "figure8_reliability.png", "figure9_solved.png")
 COLORS = {"baseline": "tab:gray", "simplification": "tab:blue"}
 _NAME = re.compile(r"^(?P<condition>[a-z_]+)_seed(?P<seed>\d+)$")
 
 
-# the columns the report reads, and those of them that hold numbers (empty: not evaluated)
-STORY_COLUMNS = {"story": True, "steps": True, "cum_steps": True, "solved": True,
-                 "train_success": True, "test_success": True, "wall_s": True}
-EPISODE_COLUMNS = {"story": True, "episode": True, "target_size": True, "success": True,
-                   "phase": False}
+# the columns the report reads: "number", "number or empty" (not evaluated), or "text"
+STORY_COLUMNS = {"story": "number", "steps": "number", "cum_steps": "number",
+                 "solved": "number", "train_success": "number or empty",
+                 "test_success": "number or empty", "wall_s": "number"}
+EPISODE_COLUMNS = {"story": "number", "episode": "number", "target_size": "number",
+                   "success": "number", "phase": "text"}
 
 
-def _table(path: Path, columns: dict[str, bool]) -> list[dict]:
+def _table(path: Path, columns: dict[str, str]) -> list[dict]:
     """A run's CSV, checked: it is there, has every column the report reads, and holds numbers
     where numbers belong; each fault is one error naming the file (and the line)."""
     if not path.is_file():
@@ -39,9 +42,11 @@ def _table(path: Path, columns: dict[str, bool]) -> list[dict]:
         if missing:
             raise ValueError(f"{path}: no column {missing[0]!r}; the file is damaged")
     for line, row in enumerate(rows, start=2):
-        for c, number in columns.items():
+        for c, kind in columns.items():
+            if kind == "text" or (row[c] == "" and kind == "number or empty"):
+                continue
             try:
-                if number and row[c] != "" and not math.isfinite(float(row[c])):
+                if not math.isfinite(float(row[c])):
                     raise ValueError
             except ValueError:
                 raise ValueError(f"{path}: line {line}, column {c!r}: {row[c]!r} is not a "
@@ -227,9 +232,7 @@ def _same_config(runs: dict) -> None:
     from arm_reach.training.run import load_run_config
     first = None
     for r in sorted((r for rs in runs.values() for r in rs), key=lambda r: r["dir"].name):
-        if not (r["dir"] / "config.yaml").is_file():
-            continue
-        config = load_run_config(r["dir"])
+        config = load_run_config(r["dir"])  # a run folder without one is refused
         if first is None:
             first = (r["dir"].name, config)
             continue
@@ -320,6 +323,9 @@ def report(out: Path, figures: Path | None = None, story_for_fig4: int = 1,
     runs = load_runs(out)
     rules = _rules(runs)  # reads every run's config: a damaged one stops the report here
     _same_config(runs)
+    check_out(out / "results.md", "results.md")  # before any figure is replaced
+    for name in FIGURES:
+        check_out(figures / name, "--figures")
     rng = np.random.default_rng(seed)
     _plot_target_size(runs, story_for_fig4, figures / "figure4_target_size.png")
     _plot_per_story(runs, "train_success", "success on training targets",

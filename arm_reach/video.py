@@ -7,13 +7,13 @@ from pathlib import Path
 
 import numpy as np
 
-from arm_reach.agents import load_agent
 from arm_reach.agents.ddpg import check_fits
 from arm_reach.compare import CONDITIONS
 from arm_reach.env import CONTROL_TIMESTEP, load_physics, make_env, target_layout
 from arm_reach.io import check_out
 from arm_reach.render import check_camera, render_traces, rollout
 from arm_reach.resources import resolve_agent
+from arm_reach.training.evaluate import open_agent
 from arm_reach.training.recording import load_traces
 
 
@@ -57,9 +57,10 @@ def rollout_video(source: str, out: Path | None, targets: str = "8", episodes: i
                   frame_skip: int = 1) -> tuple[Path, dict]:
     """Noise-free rollouts at S_min from seeded start poses; returns the path and a summary."""
     agent_path = resolve_agent(source)
-    out = check_out(out or Path("videos") / f"{default_name(agent_path)}.mp4", "--out")
-    agent, config = load_agent(agent_path)
-    train, test = target_layout(load_physics(config.env.arm), config.layout)
+    out = check_out(out or Path("videos") / f"{default_name(agent_path)}.mp4", "--out",
+                    suffix=".mp4")
+    agent, config, physics = open_agent(agent_path)
+    train, test = target_layout(physics, config.layout)
     env = make_env(config.env.arm, seed=seed, config=config.env)
     check_fits(agent_path, agent, env, config.env.arm)
     check_camera(env.physics.model.ptr, camera)  # before the rollouts
@@ -90,7 +91,7 @@ def curriculum_video(run_dir: Path, story: int, out: Path | None, size: int = 48
         raise FileNotFoundError(f"{path}: no recording of story {story}; recorded: {have or 'none'}"
                                 " (config: recording.stories, recording.every)")
     out = check_out(out or Path("videos") / f"{default_name(run_dir / 'agent.pt')}_story{story}"
-                    ".mp4", "--out")
+                    ".mp4", "--out", suffix=".mp4")
     traces = load_traces(path)
     frames = render_traces(load_physics(config.env.arm), traces, out, size=size, camera=camera,
                            frame_skip=frame_skip, control_timestep=CONTROL_TIMESTEP)

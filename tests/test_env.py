@@ -4,7 +4,7 @@ from conftest import ik_2dof, servo_to
 
 import arm_reach
 from arm_reach.config import EnvConfig, LayoutConfig
-from arm_reach.env import load_physics, target_layout
+from arm_reach.env import load_physics, make_env, target_layout
 
 FAR = np.array([0.5, 0.5, 0.0])
 
@@ -209,3 +209,57 @@ def test_kinematic_joints_follow_the_action_exactly_and_have_no_dynamics():
     np.testing.assert_allclose(tip[:2], [0.1 * np.cos(q[0]) + 0.1 * np.cos(q[0] + q[1]),
                                          0.1 * np.sin(q[0]) + 0.1 * np.sin(q[0] + q[1])],
                                atol=1e-9)
+
+
+@pytest.mark.parametrize("value", [0, -0.05, float("nan"), float("inf"), None, "abc",
+                                   [0.02, 0.03]])
+def test_a_target_size_that_no_target_can_have_is_refused_where_it_is_set(value):
+    env = make_env("arm_2dof", seed=0)
+    with pytest.raises(ValueError, match="target_size: a radius in metres, one finite number"):
+        env.task.target_size = value
+    assert env.task.target_size == 0.01  # unchanged
+
+
+@pytest.mark.parametrize("value", [[0.1, 0.05], [0.1, 0.05, 0.0, 0.0], [np.nan, 0, 0],
+                                   [np.inf, 0, 0], None, "abc", np.zeros((2, 3))])
+def test_a_target_position_that_is_not_a_point_is_refused_where_it_is_set(value):
+    env = make_env("arm_2dof", seed=0)
+    with pytest.raises(ValueError, match=r"target_position: a point \(x, y, z\)"):
+        env.task.target_position = value
+
+
+def test_the_target_position_is_copied_so_that_changing_the_array_later_changes_nothing():
+    env = make_env("arm_2dof", seed=0)
+    target = np.array([0.1, 0.05, 0.0])
+    env.task.target_position = target
+    target[0] = 5.0
+    env.reset()
+    assert env.physics.target_position()[0] == pytest.approx(0.1)
+
+
+@pytest.mark.parametrize("action", [[1.0], [1.0, 2.0, 3.0], [np.nan, 0.0], None, "ab"])
+def test_an_action_of_the_wrong_shape_or_not_finite_is_refused(action):
+    env = make_env("arm_2dof", seed=0)
+    env.reset()
+    with pytest.raises(ValueError, match="action: 2 finite numbers"):
+        env.step(action)
+
+
+@pytest.mark.parametrize("kwargs,error,needle", [
+    ({"arm": 5}, TypeError, "arm: an arm's name or the path"),
+    ({"arm": None}, TypeError, "arm: an arm's name or the path"),
+    ({"seed": 1.5}, ValueError, "seed: None or an integer"),
+    ({"seed": -1}, ValueError, "seed: None or an integer"),
+    ({"seed": 2**32}, ValueError, "seed: None or an integer"),
+    ({"config": {"arm": "arm_2dof"}}, TypeError, "config: an arm_reach.config.EnvConfig"),
+])
+def test_make_env_names_an_argument_it_cannot_use(kwargs, error, needle):
+    with pytest.raises(error, match=needle):
+        make_env(**{"arm": "arm_2dof", **kwargs})
+
+
+def test_make_env_takes_numpy_integer_seeds_and_paths():
+    from arm_reach.resources import resolve_arm
+    a = make_env(resolve_arm("arm_2dof"), seed=np.uint32(3)).reset().observation["observation"]
+    b = make_env("arm_2dof", seed=3).reset().observation["observation"]
+    np.testing.assert_array_equal(a, b)

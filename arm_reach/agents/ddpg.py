@@ -19,11 +19,12 @@ from arm_reach.agents.adam import AdamState, adam_step
 from arm_reach.agents.networks import MLP, backward, forward, init_mlp
 from arm_reach.config import AgentConfig, Config, ConfigError, from_dict, to_dict
 from arm_reach.errors import NonFiniteLossError
-from arm_reach.io import atomic_torch_save
+from arm_reach.io import atomic_torch_save, load_torch
 from arm_reach.resources import physical_memory
 
 CHECKPOINT_FORMAT = "arm-reach-agent/1"
 _NETS = ("actor", "critic", "actor_target", "critic_target")
+MAX_DIM = 10_000  # the largest observation or action an agent file may declare
 
 
 def _copy(net: MLP) -> MLP:
@@ -239,14 +240,22 @@ class DDPG:
     def load_state_dict(self, d: dict, member: int | None = None) -> None:
         sl = slice(None) if member is None else slice(member, member + 1)
         members = self.members if member is None else 1
+        if not isinstance(d, dict):
+            raise ValueError(f"the agent's state is a {type(d).__name__}, not a mapping")
         with torch.no_grad():
             for name in _NETS:
                 params = [p[sl] for p in getattr(self, name).params()]
-                if len(params) != len(d[name]) or any(
-                        p.shape != q.shape for p, q in zip(params, d[name])):
+                got = d.get(name)
+                if not (isinstance(got, list | tuple)
+                        and all(isinstance(q, torch.Tensor) for q in got)):
+                    raise ValueError(f"network {name!r} is not a list of tensors")
+                if len(params) != len(got) or any(p.shape != q.shape for p, q in zip(params, got)):
                     raise ValueError(f"checkpoint network {name!r} does not match this agent's "
                                      f"shape (obs {self.obs_dim}, action {self.action_dim}, "
                                      f"hidden {list(self.config.hidden)}, members {members})")
+                if not all(bool(torch.isfinite(q).all()) for q in got):
+                    raise ValueError(f"network {name!r} holds non-finite weights (NaN or "
+                                     "infinite)")
                 for p, q in zip(params, d[name]):
                     p.copy_(q)
         self.actor_opt.load_state_dict(d["actor_opt"], member)
@@ -281,18 +290,18 @@ def save_agent(path: Path, agent: DDPG, config: Config, metrics: dict | None = N
 
 def load_agent(path: str | Path, device: str = "cpu") -> tuple[DDPG, Config]:
     path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"agent file not found: {path}")
-    try:
-        data = torch.load(path, map_location=device, weights_only=False)
-    except Exception as e:  # a truncated or foreign file
-        raise ValueError(f"{path}: not an arm-reach agent ({type(e).__name__}: {e})") from None
+    data = load_torch(path, "an arm-reach agent", device)
     if not isinstance(data, dict) or data.get("format") != CHECKPOINT_FORMAT:
         raise ValueError(f"{path}: not an arm-reach agent (expected format {CHECKPOINT_FORMAT})")
     missing = [k for k in ("config", "obs_dim", "action_dim", "agent") if k not in data]
     if missing or not isinstance(data["config"], dict):
         what = f"no {missing[0]!r}" if missing else "its config is not a mapping"
         raise ValueError(f"{path}: a damaged arm-reach agent ({what})")
+    for key in ("obs_dim", "action_dim"):
+        v = data[key]
+        if not (isinstance(v, int) and not isinstance(v, bool) and 1 <= v <= MAX_DIM):
+            raise ValueError(f"{path}: a damaged arm-reach agent ({key} is {v!r}; a size from "
+                             f"1 to {MAX_DIM} belongs there)")
     try:
         config = from_dict(data["config"])
     except ConfigError as e:
@@ -302,10 +311,10 @@ def load_agent(path: str | Path, device: str = "cpu") -> tuple[DDPG, Config]:
     agent = DDPG(data["obs_dim"], data["action_dim"], agent_cfg)
     try:
         agent.load_state_dict(data["agent"])
-    except (KeyError, TypeError) as e:
+    except (KeyError, TypeError, IndexError, AttributeError) as e:
         raise ValueError(f"{path}: agent state of another format ({type(e).__name__}: {e})"
                          ) from None
-    except ValueError as e:  # networks of another shape
+    except ValueError as e:  # networks of another shape, or not finite
         raise ValueError(f"{path}: {e}") from None
     return agent, config
 

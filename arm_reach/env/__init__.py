@@ -50,6 +50,14 @@ def make_env(arm: str | Path = "arm_2dof", seed: int | None = 0,
              config: EnvConfig | None = None) -> ReachEnvironment:
     """A dm_control environment for `arm`; set `env.task.target_position` / `target_size`,
     then `reset()`. The episode is truncated after `config.max_steps` steps (discount 1)."""
+    if not isinstance(arm, str | os.PathLike):
+        raise TypeError(f"arm: an arm's name or the path of an MJCF file; got {arm!r}")
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int | np.integer)
+                             or not 0 <= seed < 2**32):
+        raise ValueError(f"seed: None or an integer from 0 to 2**32 - 1; got {seed!r}")
+    if config is not None and not isinstance(config, EnvConfig):
+        raise TypeError(f"config: an arm_reach.config.EnvConfig (e.g. load_config(...).env) or "
+                        f"None; got a {type(config).__name__}")
     config = config or EnvConfig(arm=str(arm))
     physics = load_physics(arm)
     physics.kinematic = config.joints == "kinematic"

@@ -71,8 +71,40 @@ class ReachTask(base.Task):
         n = physics.n_joints
         return specs.BoundedArray((n,), np.float64, -np.ones(n), np.ones(n), name="action")
 
+    @property
+    def target_position(self) -> np.ndarray:
+        """The target's centre in the world frame (m), shape (3,): applied at `reset()`."""
+        return self._target_position
+
+    @target_position.setter
+    def target_position(self, value) -> None:
+        try:
+            v = np.array(value, dtype=float)
+        except (TypeError, ValueError):
+            v = None
+        if v is None or v.shape != (3,) or not np.isfinite(v).all():
+            raise ValueError("target_position: a point (x, y, z) in metres, three finite "
+                             f"numbers; got {value!r}")
+        self._target_position = v
+
+    @property
+    def target_size(self) -> float:
+        """The target's radius (m), a finite number > 0: applied at `reset()`."""
+        return self._target_size
+
+    @target_size.setter
+    def target_size(self, value) -> None:
+        try:
+            v = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            v = None
+        if v is None or v.ndim != 0 or not (np.isfinite(v) and v > 0):
+            raise ValueError(f"target_size: a radius in metres, one finite number > 0; got "
+                             f"{value!r}")
+        self._target_size = float(v)
+
     def initialize_episode(self, physics: ArmPhysics) -> None:
-        physics.set_target(np.asarray(self.target_position, float), float(self.target_size))
+        physics.set_target(self.target_position, self.target_size)
         if not draw_start(physics, self.random):
             raise ValueError(f"target_size {self.target_size} at {self.target_position}: the "
                              f"fingertip started inside the target in {MAX_START_DRAWS} draws; "
@@ -81,7 +113,14 @@ class ReachTask(base.Task):
         super().initialize_episode(physics)
 
     def before_step(self, action, physics: ArmPhysics) -> None:
-        a = np.clip(np.asarray(action, float), -1.0, 1.0)
+        try:
+            a = np.asarray(action, float)
+        except (TypeError, ValueError):
+            a = None
+        if a is None or a.shape != (physics.n_joints,) or not np.isfinite(a).all():
+            raise ValueError(f"action: {physics.n_joints} finite numbers in [-1, 1] (larger "
+                             f"ones are clipped), one per joint; got {action!r}")
+        a = np.clip(a, -1.0, 1.0)
         lo, hi = physics.servo_bounds
         physics.data.ctrl[:] = np.clip(physics.data.ctrl + a * self._scale, lo, hi)
 

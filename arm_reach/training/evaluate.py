@@ -7,9 +7,11 @@ import math
 from collections.abc import Callable
 from pathlib import Path
 
-from arm_reach.agents import load_agent
+from arm_reach.agents import DDPG, load_agent
 from arm_reach.agents.ddpg import check_fits
+from arm_reach.config import Config, ConfigError
 from arm_reach.env import load_physics, target_layout
+from arm_reach.env.physics import ArmPhysics
 from arm_reach.io import atomic_write_text, check_out
 from arm_reach.resources import data_dir, resolve_agent
 from arm_reach.training.evaluation import Evaluator
@@ -37,14 +39,25 @@ def default_out(agent_path: Path) -> Path:
     return Path(name) if shipped else agent_path.with_name(name)
 
 
+def open_agent(path: Path) -> tuple[DDPG, Config, ArmPhysics]:
+    """An agent file and the physics of its config's arm: an arm that cannot be loaded (a
+    model file moved since the run) is an error of the agent file."""
+    agent, config = load_agent(path)
+    try:
+        physics = load_physics(config.env.arm)
+    except (FileNotFoundError, ValueError) as e:
+        raise ConfigError(f"{path}: the agent's config: {e}") from None
+    return agent, config, physics
+
+
 def evaluate_agent(source: str | Path, out: str | Path | None = None,
                    on_done: Callable[[int, int], None] | None = None) -> dict:
     """Noise-free evaluation at S_min on all training and test targets; writes JSON.
     `on_done(finished, total)` reports the episodes finished."""
     path = resolve_agent(source)
-    out = check_out(default_out(path) if out is None else out, "--out")  # before the work
-    agent, config = load_agent(path)
-    train, test = target_layout(load_physics(config.env.arm), config.layout)
+    out = check_out(default_out(path) if out is None else out, "--out", reads=(path,))
+    agent, config, physics = open_agent(path)
+    train, test = target_layout(physics, config.layout)
     evaluator = Evaluator(config, {"train": train, "test": test})
     check_fits(path, agent, evaluator.envs[0], config.env.arm)
     result = evaluator.run(agent, on_done)

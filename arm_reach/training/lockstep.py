@@ -41,8 +41,18 @@ def run_lockstep(members: list[tuple[Config, Path, bool]],
     when member i is done, `on_story(i, row)` after each of its stories."""
     configs = [c for c, _, _ in members]
     torch.set_num_threads(configs[0].torch_threads)
-    agent, learners = build_lockstep(configs)
-    runs = [run_member(lr, run_dir, resume,
-                       on_story=None if on_story is None else (lambda r, i=i: on_story(i, r)))
-            for i, (lr, (_, run_dir, resume)) in enumerate(zip(learners, members))]
-    return drive_batched(runs, learners, agent, on_finish)
+    made = [Path(d) for _, d, _ in members if not Path(d).exists()]
+    try:
+        agent, learners = build_lockstep(configs)
+        runs = [run_member(lr, run_dir, resume,
+                           on_story=None if on_story is None else (lambda r, i=i: on_story(i, r)))
+                for i, (lr, (_, run_dir, resume)) in enumerate(zip(learners, members))]
+        return drive_batched(runs, learners, agent, on_finish)
+    except Exception:
+        # a member refused at its start (a damaged checkpoint) stops the group: the folders
+        # this call made for the members before it, which hold only their config, go again
+        for d in made:
+            if d.is_dir() and {p.name for p in d.iterdir()} <= {"config.yaml"}:
+                (d / "config.yaml").unlink(missing_ok=True)
+                d.rmdir()
+        raise

@@ -33,6 +33,7 @@ from arm_reach.agents.ddpg import (
     check_device,
     check_fits_memory,
     check_update,
+    load_agent,
     save_agent,
 )
 from arm_reach.config import (
@@ -43,12 +44,20 @@ from arm_reach.config import (
     dump_config,
     from_dict,
     read_yaml,
+    to_dict,
     yaml_problem,
 )
 from arm_reach.env import check_target_size, load_physics, make_env, target_layout
 from arm_reach.env.layout import set_size
 from arm_reach.errors import RunExistsError
-from arm_reach.io import atomic_torch_save, atomic_write_text, read_csv, write_csv
+from arm_reach.io import (
+    atomic_torch_save,
+    atomic_write_text,
+    check_out,
+    load_torch,
+    read_csv,
+    write_csv,
+)
 from arm_reach.memory import MemoryBank, ReplayMemory
 from arm_reach.resources import physical_memory
 from arm_reach.training.batched import drive_batched
@@ -165,14 +174,71 @@ def _restore(learner: Learner, state: dict) -> None:
     learner.episodes_done, learner.cum_steps = state["episodes_done"], state["cum_steps"]
 
 
-def _kept(path: Path, start: int) -> list[dict]:
-    """The rows of a run's CSV up to story `start` (those a resume from there keeps)."""
-    rows = read_csv(path)
-    for line, row in enumerate(rows, start=2):
-        if not str(row.get("story")).isdigit():
-            raise ValueError(f"{path}: line {line}, column 'story': {row.get('story')!r} is not a "
-                             "story number; the file is damaged")
-    return [r for r in rows if int(r["story"]) <= start]
+def _kept(run_dir: Path, state: dict) -> tuple[list[dict], list[dict]]:
+    """The rows of a run's episodes.csv and stories.csv up to the checkpoint's story (those a
+    resume from it keeps), checked against it: every story up to it, and as many episodes as
+    it counts (a row removed or a file edited by hand is refused, not silently lost)."""
+    start = state["next_story"]
+    kept = []
+    for name, columns in (("episodes.csv", EPISODE_COLUMNS), ("stories.csv", STORY_COLUMNS)):
+        path = run_dir / name
+        rows = read_csv(path, columns)
+        for line, row in enumerate(rows, start=2):
+            if not str(row.get("story")).isdigit():
+                raise ValueError(f"{path}: line {line}, column 'story': {row.get('story')!r} is "
+                                 "not a story number; the file is damaged")
+        kept.append([r for r in rows if int(r["story"]) <= start])
+    episodes, stories = kept
+    numbers = [int(r["story"]) for r in stories]
+    if numbers != list(range(1, start + 1)):
+        raise ValueError(f"{run_dir}/stories.csv: holds {len(numbers)} rows for stories 1-{start}"
+                         f", but checkpoint.pt was written after story {start}, one row a story; "
+                         "rows were removed or the file was edited. Put it back as it was, or "
+                         "train a new run with --out")
+    if len(episodes) != state["episodes_done"]:
+        raise ValueError(f"{run_dir}/episodes.csv: holds {len(episodes)} episodes of stories "
+                         f"1-{start}, but checkpoint.pt counts {state['episodes_done']}; rows were "
+                         "removed or the file was edited. Put it back as it was, or train a new "
+                         "run with --out")
+    return episodes, stories
+
+
+def _run_config(data: dict) -> Config:
+    """A run's config as written by any version of train (config.yaml, or the copy inside its
+    agent files)."""
+    agent = data.get("agent")
+    if isinstance(agent, dict) and "update" not in agent:
+        # written before agent.update existed, when every update ran in torch: it still does
+        data = {**data, "agent": {**agent, "update": "torch"}}
+    return from_dict(data)
+
+
+def _check_trained_with(run_dir: Path, state: dict, config: Config) -> None:
+    """Refuse to resume with a config other than the one the run was trained with up to its
+    checkpoint: config.yaml edited since. That config is in the checkpoint, or (written before
+    checkpoints held it) in the agent file of that story. story.count may change: the stories
+    keep their order, and a count below the stories done is refused later."""
+    if not (isinstance(state, dict) and isinstance(state.get("next_story"), int)):
+        return  # said by the caller: not a resume checkpoint
+    where = run_dir / "checkpoint.pt"
+    data = state
+    if not isinstance(state.get("config"), dict):
+        where = run_dir / "checkpoints" / f"story_{state.get('next_story', 0):04d}.pt"
+        if not where.is_file():
+            return
+        data = load_torch(where, "an arm-reach agent", config.agent.device)
+        if not (isinstance(data, dict) and isinstance(data.get("config"), dict)):
+            raise ValueError(f"{where}: a damaged arm-reach agent (no config)")
+    try:
+        trained = _run_config(data["config"])
+    except ConfigError as e:
+        raise ConfigError(f"{where}: the config it holds: {e}") from None
+    changed = {k: v for k, v in differences(trained, config).items() if k != "story.count"}
+    if changed:
+        raise ConfigError(f"{run_dir}/config.yaml differs from the config the run was trained "
+                          f"with, which {where} holds ({describe(changed)}; 'there' is the "
+                          "run's, 'here' the one given); was config.yaml edited? Put it back "
+                          "as it was")
 
 
 def load_run_config(run_dir: Path) -> Config:
@@ -189,12 +255,8 @@ def load_run_config(run_dir: Path) -> Config:
                           ) from None
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: the top level must be a mapping; the run's config is damaged")
-    agent = data.get("agent")
-    if isinstance(agent, dict) and "update" not in agent:
-        # written before agent.update existed, when every update ran in torch: it still does
-        data = {**data, "agent": {**agent, "update": "torch"}}
     try:
-        return from_dict(data)
+        return _run_config(data)
     except ConfigError as e:
         raise ConfigError(f"{path}: {e}") from None
 
@@ -242,19 +304,17 @@ def run_member(learner: Learner, run_dir: Path, resume: bool = False,
         if changed:
             raise ConfigError(f"{run_dir}/config.yaml differs from the config given to resume "
                               f"({describe(changed)})")
-        if (run_dir / "agent.pt").is_file():
+        if (run_dir / "agent.pt").exists():
+            load_agent(run_dir / "agent.pt")  # a damaged final agent is not a finished run
             log.info("%s is finished; nothing to resume", run_dir)
             return run_dir
-        if ckpt.is_file():
+        if ckpt.exists():
+            state = load_torch(ckpt, "a resume checkpoint", config.agent.device)
+            _check_trained_with(run_dir, state, config)
             try:
-                state = torch.load(ckpt, map_location=config.agent.device, weights_only=False)
-            except Exception as e:
-                raise ValueError(f"{ckpt}: not a readable checkpoint ({type(e).__name__}: {e})"
-                                 ) from None
-            try:
-                _restore(learner, state)
                 start, wall0 = state["next_story"], state["wall_s"]
-            except (KeyError, TypeError, IndexError) as e:
+                _restore(learner, state)
+            except (KeyError, TypeError, IndexError, AttributeError) as e:
                 raise ValueError(f"{ckpt}: not a resume checkpoint ({type(e).__name__}: {e}); "
                                  "it is written by train at each story's end") from None
             except ValueError as e:  # networks of another shape
@@ -264,8 +324,10 @@ def run_member(learner: Learner, run_dir: Path, resume: bool = False,
                                  f"config.yaml gives {len(order)} stories; was story.count "
                                  "edited? Put the config back as it was run")
             final = state.get("final_eval", {})
-            episodes, stories = (_kept(run_dir / name, start)
-                                 for name in ("episodes.csv", "stories.csv"))
+            episodes, stories = _kept(run_dir, state)
+            for sub in ("checkpoints", "recordings"):  # written at each story's end
+                if (run_dir / sub).exists():
+                    check_out(run_dir / sub, f"{run_dir}/{sub}", folder=True)
         else:
             # only a kill between the first story's stories.csv and its checkpoint leaves a
             # story without checkpoint.pt; more means the file was removed
@@ -315,7 +377,7 @@ def run_member(learner: Learner, run_dir: Path, resume: bool = False,
         save_agent(run_dir / "checkpoints" / f"story_{number:04d}.pt", learner.agent, config,
                    {"story": number, **{k: _json_safe(v) for k, v in ev.items()}})
         atomic_torch_save(ckpt, {**_state(learner, story + 1, time.perf_counter() - t_run),
-                                 "final_eval": final})
+                                 "final_eval": final, "config": to_dict(config)})
         if on_story is not None:
             on_story(row)
 

@@ -1,0 +1,340 @@
+"""Damaged files and folders handed to the commands: agent files and checkpoints, run folders
+edited or cut short, output paths that would overwrite inputs, comparison folders with a bad
+member. Each is one line naming the file (and the field), exit code 2, and nothing lost."""
+
+import os
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from arm_reach.cli import main
+from arm_reach.config import load_config
+from arm_reach.io import atomic_write_text, read_csv
+from arm_reach.resources import data_dir
+from arm_reach.training.run import train
+
+AGENTS = data_dir("agents")
+
+
+def _stop_after_first_story(row):
+    if row["story"] == 1:
+        raise KeyboardInterrupt
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    """A finished smoke run, and one stopped after story 1 of 2 (as if killed there)."""
+    root = tmp_path_factory.mktemp("runs")
+    finished = train(load_config("smoke"), root / "finished")
+    with pytest.raises(KeyboardInterrupt):
+        train(load_config("smoke"), root / "stopped", on_story=_stop_after_first_story)
+    return finished, root / "stopped"
+
+
+@pytest.fixture
+def stopped(runs, tmp_path):
+    return Path(shutil.copytree(runs[1], tmp_path / "stopped"))
+
+
+@pytest.fixture
+def finished(runs, tmp_path):
+    return Path(shutil.copytree(runs[0], tmp_path / "finished"))
+
+
+def run_cli(capsys, *argv) -> tuple[int, str]:
+    capsys.readouterr()
+    code = main([str(a) for a in argv])
+    err = capsys.readouterr().err.strip()
+    assert "Traceback" not in err
+    return code, err
+
+
+def one_line(err: str, *needles: str) -> None:
+    assert len(err.splitlines()) == 1, err
+    for n in needles:
+        assert n in err, err
+
+
+class _Evil:
+    def __reduce__(self):
+        return (os.system, (f"touch {self.mark}",))
+
+
+def test_a_file_whose_loading_would_run_code_is_refused_and_runs_nothing(finished, tmp_path,
+                                                                         capsys):
+    evil = _Evil()
+    evil.mark = tmp_path / "ran"
+    torch.save({"format": "arm-reach-agent/1", "x": evil}, tmp_path / "evil.pt")
+    code, err = run_cli(capsys, "evaluate", tmp_path / "evil.pt", "--out", tmp_path / "e.json")
+    assert code == 2
+    one_line(err, "evil.pt", "could run code")
+    shutil.copy(tmp_path / "evil.pt", finished / "checkpoint.pt")
+    (finished / "agent.pt").unlink()
+    code, err = run_cli(capsys, "train", "--resume", finished, "-q")
+    assert code == 2
+    one_line(err, "checkpoint.pt", "could run code")
+    assert not evil.mark.exists()
+    assert not (tmp_path / "e.json").exists()
+
+
+def _agent_with(tmp_path, name, **changes) -> Path:
+    data = torch.load(AGENTS / "arm_2dof_simplification.pt", weights_only=True)
+    for key, value in changes.items():
+        data[key] = value(data) if callable(value) else value
+    torch.save(data, tmp_path / name)
+    return tmp_path / name
+
+
+def _nan_actor(data):
+    state = data["agent"]
+    state["actor"] = [torch.full_like(w, float("nan")) for w in state["actor"]]
+    return state
+
+
+@pytest.mark.parametrize("name,changes,needles", [
+    ("tensor_state.pt", {"agent": torch.zeros(3)}, ["the agent's state is a Tensor"]),
+    ("obs_text.pt", {"obs_dim": "7"}, ["obs_dim is '7'", "from 1 to"]),
+    ("obs_negative.pt", {"obs_dim": -1}, ["obs_dim is -1"]),
+    ("obs_huge.pt", {"obs_dim": 10**12}, ["obs_dim is 1000000000000"]),
+    ("nan_weights.pt", {"agent": _nan_actor}, ["network 'actor' holds non-finite weights"]),
+    ("arm_moved.pt", {"config": lambda d: {**d["config"], "env": {
+        **d["config"]["env"], "arm": "/nonexistent/arm.xml"}}},
+     ["the agent's config", "env.arm", "/nonexistent/arm.xml"]),
+])
+def test_a_damaged_agent_file_is_named_with_what_is_wrong(tmp_path, capsys, name, changes,
+                                                          needles):
+    """(`video` opens an agent the same way, `training.evaluate.open_agent`.)"""
+    path = _agent_with(tmp_path, name, **changes)
+    code, err = run_cli(capsys, "evaluate", path, "--out", tmp_path / "e.json")
+    assert code == 2, err
+    one_line(err, name, *needles)
+    assert sorted(p.name for p in tmp_path.iterdir()) == [name]
+
+
+def _cut(path: Path, keep) -> None:
+    lines = path.read_text().splitlines(keepends=True)
+    path.write_text("".join(keep(lines)))
+
+
+@pytest.mark.parametrize("damage,needles", [
+    (lambda r: _cut(r / "stories.csv", lambda lines: lines[:1]),
+     ["stories.csv: holds 0 rows for stories 1-1", "checkpoint.pt was written after story 1"]),
+    (lambda r: _cut(r / "episodes.csv", lambda lines: lines[:3]),
+     ["episodes.csv: holds 2 episodes", "checkpoint.pt counts"]),
+    (lambda r: _cut(r / "stories.csv", lambda lines: [lines[0].replace("cum_steps", "cumsteps"),
+                                                      *lines[1:]]),
+     ["stories.csv: the header has an unknown column 'cumsteps'"]),
+    (lambda r: (r / "config.yaml").write_text((r / "config.yaml").read_text().replace(
+        "seed: 0", "seed: 3")),
+     ["config.yaml differs from the config the run was trained with", "seed: 0 there, 3 here"]),
+    (lambda r: (r / "config.yaml").write_text((r / "config.yaml").read_text().replace(
+        "condition: simplification", "condition: baseline")),
+     ["curriculum.condition: 'simplification' there, 'baseline' here"]),
+])
+def test_a_run_folder_edited_since_its_checkpoint_is_not_resumed(stopped, capsys, damage,
+                                                                 needles):
+    damage(stopped)
+    before = {p.name: p.read_bytes() for p in stopped.iterdir() if p.is_file()}
+    code, err = run_cli(capsys, "train", "--resume", stopped, "-q")
+    assert code == 2, err
+    one_line(err, *needles)
+    assert {p.name: p.read_bytes() for p in stopped.iterdir() if p.is_file()} == before
+
+
+def test_a_checkpoint_written_before_it_held_its_config_is_checked_against_the_story_file(
+        stopped, capsys):
+    """Checkpoints of runs begun before checkpoint.pt carried the config (the full protocol's):
+    the config is read from the agent file of the checkpoint's story."""
+    state = torch.load(stopped / "checkpoint.pt", weights_only=False)
+    del state["config"]
+    torch.save(state, stopped / "checkpoint.pt")
+    cfg = stopped / "config.yaml"
+    text = cfg.read_text()
+    cfg.write_text(text.replace("seed: 0", "seed: 3"))
+    code, err = run_cli(capsys, "train", "--resume", stopped, "-q")
+    assert code == 2
+    one_line(err, "checkpoints/story_0001.pt holds", "seed: 0 there, 3 here")
+    cfg.write_text(text)  # put back, it resumes to the end
+    assert run_cli(capsys, "train", "--resume", stopped, "-q")[0] == 0
+    assert [r["story"] for r in read_csv(stopped / "stories.csv")] == ["1", "2"]
+
+
+def test_a_folder_where_the_checkpoint_belongs_is_refused_before_any_story(stopped, capsys):
+    (stopped / "checkpoint.pt").unlink()
+    (stopped / "checkpoint.pt").mkdir()
+    rows = (stopped / "stories.csv").read_text()
+    code, err = run_cli(capsys, "train", "--resume", stopped, "-q")
+    assert code == 2
+    one_line(err, "checkpoint.pt: a folder, where a resume checkpoint belongs")
+    assert (stopped / "stories.csv").read_text() == rows
+
+
+@pytest.mark.parametrize("damage,needles", [
+    (lambda r: (r / "agent.pt").write_bytes(b""), ["agent.pt: not an arm-reach agent"]),
+    (lambda r: (r / "metrics.json").write_text('{"a":'), ["metrics.json: not valid JSON"]),
+    (lambda r: (r / "metrics.json").write_text("[1, 2]"), ["metrics.json: holds a list"]),
+])
+def test_resuming_a_finished_run_checks_what_it_reports(finished, capsys, damage, needles):
+    damage(finished)
+    code, err = run_cli(capsys, "train", "--resume", finished, "-q")
+    assert code == 2
+    one_line(err, *needles)
+    assert "run written" not in capsys.readouterr().out
+
+
+def test_output_paths_that_would_overwrite_inputs_are_refused(finished, tmp_path, capsys):
+    agent = finished / "agent.pt"
+    kept = agent.read_bytes()
+    loose = shutil.copy(agent, tmp_path / "loose.pt")
+    for source, out, needle in [(finished, agent, "is a file of the run directory"),
+                                (finished, finished / "stories.csv", "a file of the run"),
+                                (loose, loose, "is the file this command reads")]:
+        code, err = run_cli(capsys, "evaluate", source, "--out", out)
+        assert code == 2
+        one_line(err, needle)
+    assert agent.read_bytes() == kept and Path(loose).read_bytes() == kept
+    Path(loose).unlink()
+    for argv in (["evaluate", finished, "--out", f"{tmp_path}/newdir/"],
+                 ["layout", "smoke", "--out", f"{tmp_path}/newdir/"]):
+        code, err = run_cli(capsys, *argv)
+        assert code == 2
+        one_line(err, "ends in '/'")
+    for name in ("v.png", "v.avi", "v"):
+        code, err = run_cli(capsys, "video", finished, "--out", tmp_path / name, "--size", "64")
+        assert code == 2
+        one_line(err, "--out: the file's name must end in .mp4", repr(name))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["finished"]
+
+
+@pytest.fixture
+def comparison(runs, tmp_path):
+    out = tmp_path / "cmp"
+    out.mkdir()
+    for name in ("simplification_seed0", "simplification_seed1"):
+        shutil.copytree(runs[0], out / name)
+    return out
+
+
+def test_export_checks_every_path_it_writes_before_it_writes_one(comparison, tmp_path, capsys):
+    (tmp_path / "x.pt").mkdir()
+    (tmp_path / "y.json").mkdir()
+    for out, needle in [(tmp_path / "x.pt", "is a directory"),
+                        (tmp_path / "y.pt", "y.json is a directory"),
+                        (comparison / "simplification_seed1" / "agent.pt", "a file of the run")]:
+        code, err = run_cli(capsys, "export", comparison, "--condition", "simplification",
+                            "--member", "simplification_seed0", "--out", out)
+        assert code == 2
+        one_line(err, needle)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cmp", "x.pt", "y.json"]
+
+
+def test_export_refuses_an_agent_file_of_another_run(comparison, tmp_path, capsys):
+    member = comparison / "simplification_seed0"
+    shutil.copy(AGENTS / "arm_6dof_simplification.pt", member / "agent.pt")
+    code, err = run_cli(capsys, "export", comparison, "--condition", "simplification",
+                        "--member", "simplification_seed0", "--out", tmp_path / "a.pt")
+    assert code == 2
+    one_line(err, "agent.pt: not the agent of the run", "env.arm: 'arm_6dof' there")
+    (member / "metrics.json").write_text("[1, 2]")
+    shutil.copy(comparison / "simplification_seed1" / "agent.pt", member / "agent.pt")
+    code, err = run_cli(capsys, "export", comparison, "--condition", "simplification",
+                        "--member", "simplification_seed0", "--out", tmp_path / "a.pt")
+    assert code == 2
+    one_line(err, "metrics.json: holds a list")
+    assert not list(tmp_path.glob("a.*"))
+
+
+def test_report_refuses_a_blank_number_before_it_replaces_a_figure(comparison, capsys):
+    assert run_cli(capsys, "report", comparison)[0] == 0
+    figures = {p: p.stat().st_mtime_ns for p in comparison.glob("*.png")}
+    assert len(figures) == 6
+    path = comparison / "simplification_seed1" / "stories.csv"
+    rows = path.read_text().splitlines()
+    cells = rows[1].split(",")
+    cells[rows[0].split(",").index("steps")] = ""
+    path.write_text("\n".join([rows[0], ",".join(cells), *rows[2:]]) + "\n")
+    code, err = run_cli(capsys, "report", comparison)
+    assert code == 2
+    one_line(err, "simplification_seed1/stories.csv: line 2, column 'steps': '' is not a "
+                  "finite number")
+    assert {p: p.stat().st_mtime_ns for p in comparison.glob("*.png")} == figures
+
+
+def test_report_refuses_a_member_without_its_config(comparison, capsys):
+    (comparison / "simplification_seed1" / "config.yaml").unlink()
+    code, err = run_cli(capsys, "report", comparison)
+    assert code == 2
+    one_line(err, "simplification_seed1: not a run directory (no config.yaml)")
+
+
+TINY = ["--set", "story.count=1", "--set", "story.max_episodes=4", "-q"]
+
+
+@pytest.mark.parametrize("lockstep", [False, True])
+def test_compare_refuses_a_bad_member_folder_before_it_trains_any(tmp_path, capsys, lockstep):
+    out = tmp_path / "cmp"
+    out.mkdir()
+    (out / "simplification_seed0").write_text("mine")
+    flags = ["--lockstep"] if lockstep else []
+    code, err = run_cli(capsys, "compare", "smoke", "--seeds", "1", "--workers", "1",
+                        "--out", out, *flags, *TINY)
+    assert code == 2
+    one_line(err, "simplification_seed0 exists and is a file")
+    (out / "simplification_seed0").unlink()
+    (out / "simplification_seed0").mkdir()
+    (out / "simplification_seed0" / "config.yaml").write_text(
+        (AGENTS / "arm_2dof_simplification.yaml").read_text())
+    (out / "simplification_seed0" / "checkpoint.pt").write_bytes(b"")
+    code, err = run_cli(capsys, "compare", "smoke", "--seeds", "1", "--workers", "1",
+                        "--out", out, *flags, *TINY)
+    assert code == 2
+    assert "checkpoint.pt" in err, err
+    assert sorted(p.name for p in out.iterdir()) == ["simplification_seed0"]
+
+
+def test_a_lockstep_member_refused_at_its_start_leaves_no_folder_for_the_others(
+        tmp_path, monkeypatch):
+    """A member's refusal found only when the group starts (here, forced) removes the folders
+    that the start made for the members before it."""
+    from arm_reach.training import lockstep, run
+
+    real = run.run_member
+
+    def refuse_second(learner, run_dir, *args, **kwargs):
+        if Path(run_dir).name == "b":  # as a damaged checkpoint is found: at the member's start
+            def refused():
+                raise ValueError("refused")
+                yield
+            return refused()
+        return real(learner, run_dir, *args, **kwargs)
+    monkeypatch.setattr(lockstep, "run_member", refuse_second)
+    configs = [load_config("smoke", ["story.count=1", f"seed={s}"]) for s in (0, 1)]
+    with pytest.raises(ValueError, match="refused"):
+        lockstep.run_lockstep([(configs[0], tmp_path / "a", False),
+                               (configs[1], tmp_path / "b", False)])
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_write_error_names_the_file_written_not_its_temporary(tmp_path):
+    (tmp_path / "results.md").mkdir()
+    with pytest.raises(IsADirectoryError) as e:
+        atomic_write_text(tmp_path / "results.md", "x")
+    assert e.value.filename == str(tmp_path / "results.md")
+    assert [p.name for p in tmp_path.iterdir()] == ["results.md"]
+
+
+def test_checkpoints_hold_the_config_they_were_trained_with(runs):
+    state = torch.load(runs[1] / "checkpoint.pt", weights_only=False)
+    assert state["config"]["seed"] == 0
+    assert state["config"]["curriculum"]["condition"] == "simplification"
+    assert np.isfinite(state["wall_s"])
+
+
+def test_an_output_folder_where_no_file_can_be_made_is_refused_before_the_work(capsys):
+    """Root may write anywhere by its permissions, but not in /proc: tried, not assumed."""
+    code, err = run_cli(capsys, "layout", "smoke", "--out", "/proc/targets.png")
+    assert code == 2
+    one_line(err, "--out: /proc is not writable")
