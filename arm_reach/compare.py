@@ -140,11 +140,27 @@ def run_local(todo: list[Member], out: Path, workers: int,
                 if f.exception() is not None:  # stop the others now, not hours later
                     for p in pending:
                         p.cancel()
+                    # a running worker would otherwise go on to its end (hours), and the
+                    # command with it; it loses only its story in progress, as at a Ctrl-C
+                    workers_now = list((getattr(pool, "_processes", None) or {}).values())
                     pool.shutdown(wait=False, cancel_futures=True)
+                    _stop(workers_now)
                     raise f.exception()
             if on_progress is not None:
                 done = sum(m.status(out) == "done" for m in todo)
                 on_progress(done, min(workers, len(todo) - done))
+
+
+def _stop(processes) -> None:
+    """Terminate worker processes, and kill any that has not gone after a few seconds."""
+    processes = list(processes)
+    for proc in processes:
+        proc.terminate()
+    for proc in processes:
+        proc.join(timeout=5)
+        if proc.is_alive():
+            proc.kill()
+            proc.join(timeout=5)
 
 
 def compare(todo: list[Member], out: Path, workers: int = 2, backend: str = "local",

@@ -7,6 +7,7 @@ import csv
 import errno
 import io
 import os
+import re
 import tempfile
 from collections.abc import Iterable, Iterator
 from pathlib import Path
@@ -56,13 +57,16 @@ RUN_FILES = ("config.yaml", "episodes.csv", "stories.csv", "checkpoint.pt", "age
              "metrics.json")
 
 
-def _run_file(path: Path) -> bool:
-    """Whether `path` is one of a run directory's own files (or in its checkpoints/ or
-    recordings/ folder)."""
+def _run_of(path: Path) -> Path | None:
+    """The run directory whose own file `path` is (one of RUN_FILES, or a story's checkpoint
+    or recording), whether or not it exists yet; None for any other path."""
     if path.name in RUN_FILES and (path.parent / "config.yaml").is_file():
-        return True
-    return (path.parent.name in ("checkpoints", "recordings")
-            and (path.parent.parent / "config.yaml").is_file())
+        return path.parent
+    own = {"checkpoints": r"story_\d+\.pt", "recordings": r"story_\d+\.npz"}
+    if (path.parent.name in own and re.fullmatch(own[path.parent.name], path.name)
+            and (path.parent.parent / "config.yaml").is_file()):
+        return path.parent.parent
+    return None
 
 
 def check_out(path: Path | str, flag: str, folder: bool = False,
@@ -77,13 +81,14 @@ def check_out(path: Path | str, flag: str, folder: bool = False,
         raise ValueError(f"{flag}: {path} ends in '/', the name of a folder; give the path "
                          "of a file")
     path = Path(path)
-    if not folder and path.is_file():
-        if any(path.resolve() == Path(r).resolve() for r in reads):
+    if not folder:
+        if path.is_file() and any(path.resolve() == Path(r).resolve() for r in reads):
             raise ValueError(f"{flag}: {path} is the file this command reads; give another "
                              "path")
-        if _run_file(path.resolve()):
-            raise ValueError(f"{flag}: {path} is a file of the run directory "
-                             f"{path.resolve().parent}; give a path outside the run's own files")
+        run = _run_of(path.resolve())
+        if run is not None:
+            raise ValueError(f"{flag}: {path} is a file of the run directory {run}; give a "
+                             "path outside the run's own files")
     if folder and path.exists() and not path.is_dir():
         raise ValueError(f"{flag}: {path} exists and is a file; give a folder")
     if folder and path.is_dir() and not _writable(path):
@@ -194,7 +199,9 @@ def _numpy_globals() -> list:
     core = getattr(np, "_core", None) or np.core
     kinds = (np.bool_, np.int8, np.int16, np.int32, np.int64, np.uint8, np.uint16, np.uint32,
              np.uint64, np.float16, np.float32, np.float64)
-    return [core.multiarray._reconstruct, np.ndarray, np.dtype, *{type(np.dtype(k)) for k in kinds}]
+    rebuild = core.multiarray._reconstruct  # named numpy.core before numpy 2, numpy._core since
+    return [*((rebuild, f"numpy.{c}.multiarray._reconstruct") for c in ("core", "_core")),
+            np.ndarray, np.dtype, *{type(np.dtype(k)) for k in kinds}]
 
 
 def load_torch(path: Path | str, what: str, map_location: str = "cpu") -> Any:
@@ -221,6 +228,8 @@ def load_torch(path: Path | str, what: str, map_location: str = "cpu") -> Any:
             raise ValueError(f"{path}: not {what}: it holds objects other than tensors, arrays "
                              "and plain data, and loading it could run code, so it was refused"
                              ) from None
+        except MemoryError:
+            raise
         except Exception as e:  # a truncated, empty or foreign file
             raise ValueError(f"{path}: not {what} ({type(e).__name__}: "
                              f"{str(e).splitlines()[0] if str(e) else 'damaged'})") from None

@@ -218,7 +218,7 @@ CASES = [  # (argv, exit code, what the message must name)
     (["train", "--resume", "{in}/lost_checkpoint", "--out", "{tmp}/elsewhere"], 2,
      "drop CONFIG, --seed, --set and --out"),
     (["train", "--resume", "{in}/agent_as_checkpoint"], 2,
-     "checkpoint.pt: not a resume checkpoint (KeyError"),
+     "checkpoint.pt: not a resume checkpoint (no story number)"),
     (["train", "--resume", "{in}/lost_checkpoint"], 2,
      "checkpoint.pt: missing, but {in}/lost_checkpoint/stories.csv holds 2 stories"),
     # a comparison folder with a damaged run

@@ -338,3 +338,41 @@ def test_an_output_folder_where_no_file_can_be_made_is_refused_before_the_work(c
     code, err = run_cli(capsys, "layout", "smoke", "--out", "/proc/targets.png")
     assert code == 2
     one_line(err, "--out: /proc is not writable")
+
+
+def test_a_lockstep_group_that_fails_stops_the_other_group(tmp_path, capsys):
+    """One group refuses its member at the start; the other, hours of work in a real
+    comparison, is stopped at once rather than left running to its end."""
+    import multiprocessing as mp
+
+    from arm_reach.compare import members
+    from arm_reach.config import dump_config
+    over = ["story.count=20", "story.max_episodes=50"]
+    out = tmp_path / "cmp"
+    bad = out / "baseline_seed0"
+    bad.mkdir(parents=True)
+    (bad / "config.yaml").write_text(dump_config(members("smoke", 1, ["baseline"], over)[0]
+                                                 .config))
+    shutil.copy(AGENTS / "arm_2dof_simplification.pt", bad / "checkpoint.pt")  # not a resume one
+    flags = [a for o in over for a in ("--set", o)]
+    code, err = run_cli(capsys, "compare", "smoke", "--seeds", "1", "--workers", "2",
+                        "--lockstep", "--out", out, "-q", *flags)
+    assert code == 2
+    assert "checkpoint.pt: not a resume checkpoint" in err, err
+    for child in mp.active_children():
+        child.join(timeout=10)
+    assert not mp.active_children()
+    assert not (out / "simplification_seed0" / "agent.pt").exists()
+
+
+def test_a_story_checkpoint_can_be_evaluated_again_but_not_written_over(stopped, capsys):
+    story = stopped / "checkpoints" / "story_0001.pt"
+    for _ in range(2):  # its default JSON beside it is not one of the run's own files
+        code, err = run_cli(capsys, "evaluate", story)
+        assert code == 0, err
+    assert (stopped / "checkpoints" / "story_0001_evaluation.json").is_file()
+    for out in (stopped / "checkpoints" / "story_0002.pt", stopped / "agent.pt"):
+        code, err = run_cli(capsys, "evaluate", story, "--out", out)  # not there yet, still
+        assert code == 2  # refused: one would make the unfinished run look finished
+        one_line(err, f"is a file of the run directory {stopped.resolve()};")
+    assert not (stopped / "agent.pt").exists()

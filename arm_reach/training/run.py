@@ -218,8 +218,6 @@ def _check_trained_with(run_dir: Path, state: dict, config: Config) -> None:
     checkpoint: config.yaml edited since. That config is in the checkpoint, or (written before
     checkpoints held it) in the agent file of that story. story.count may change: the stories
     keep their order, and a count below the stories done is refused later."""
-    if not (isinstance(state, dict) and isinstance(state.get("next_story"), int)):
-        return  # said by the caller: not a resume checkpoint
     where = run_dir / "checkpoint.pt"
     data = state
     if not isinstance(state.get("config"), dict):
@@ -310,6 +308,10 @@ def run_member(learner: Learner, run_dir: Path, resume: bool = False,
             return run_dir
         if ckpt.exists():
             state = load_torch(ckpt, "a resume checkpoint", config.agent.device)
+            if not (isinstance(state, dict) and isinstance(state.get("next_story"), int)
+                    and state["next_story"] >= 0):
+                raise ValueError(f"{ckpt}: not a resume checkpoint (no story number); it is "
+                                 "written by train at each story's end")
             _check_trained_with(run_dir, state, config)
             try:
                 start, wall0 = state["next_story"], state["wall_s"]
