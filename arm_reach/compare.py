@@ -110,6 +110,24 @@ def stories_done(out: Path, names: list[str]) -> int:
     return total
 
 
+def deal(todo: list[Member], out: Path, groups: int) -> list[list[Member]]:
+    """The members dealt into at most `groups` lockstep groups with about the same number of
+    stories left in each (the longest first, each to the group with the fewest so far), so
+    that on a resume no group runs on alone for hours while another core idles. With every
+    member at the start, this deals them in turn."""
+    from arm_reach.env.layout import set_size
+    from arm_reach.training.run import story_order
+    left = [len(story_order(m.config, set_size(m.config.layout.train)))
+            - stories_done(out, [m.name]) for m in todo]
+    dealt: list[list[Member]] = [[] for _ in range(min(groups, len(todo)))]
+    load = [0] * len(dealt)
+    for i in sorted(range(len(todo)), key=lambda i: -left[i]):
+        g = load.index(min(load))
+        dealt[g].append(todo[i])
+        load[g] += left[i]
+    return [sorted(g, key=todo.index) for g in dealt]
+
+
 def run_group(group: list[Member], out: Path,
               on_finish: Callable[[int], None] | None = None,
               on_story: Callable[[int, dict], None] | None = None) -> list[str]:
@@ -128,7 +146,7 @@ def run_local(todo: list[Member], out: Path, workers: int,
     groups, each group in lockstep in its own process (processes are spawned, so torch threads
     never cross a fork)."""
     if lockstep:
-        tasks = [(run_group, todo[i::workers]) for i in range(min(workers, len(todo)))]
+        tasks = [(run_group, g) for g in deal(todo, out, workers)]
     else:
         tasks = [(run_member, m) for m in todo]
     ctx = mp.get_context("spawn")

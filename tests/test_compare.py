@@ -218,3 +218,25 @@ def test_median_run_leaves_out_runs_not_evaluated_at_that_story():
     assert median_run(runs[:1], 1) is None
     assert "baseline: no test success at this story" in "\n".join(_standing(
         {"baseline": runs[:1]}, 1))
+
+
+def test_lockstep_groups_are_dealt_by_the_stories_left(tmp_path):
+    """A resumed comparison deals its members so that every group has about as many stories
+    left; fresh members are dealt in turn."""
+    from arm_reach.compare import deal, members
+    todo = members("smoke", 3, ["baseline", "simplification"], ["story.count=10"])
+    def names(groups):
+        return [[m.name for m in g] for g in groups]
+    assert names(deal(todo, tmp_path, 2)) == [[m.name for m in todo[0::2]],
+                                              [m.name for m in todo[1::2]]]
+    done = {"baseline_seed0": 9, "baseline_seed1": 9, "baseline_seed2": 2,
+            "simplification_seed0": 8, "simplification_seed1": 3, "simplification_seed2": 0}
+    for name, n in done.items():
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "stories.csv").write_text("story\n" + "".join(f"{i}\n" for i in
+                                                                       range(1, n + 1)))
+    groups = deal(todo, tmp_path, 2)
+    left = [sum(10 - done[m.name] for m in g) for g in groups]
+    assert sorted(left) == [14, 15]  # of 29: as even as whole members allow
+    assert sorted(m.name for g in groups for m in g) == sorted(done)
+    assert len(deal(todo[:1], tmp_path, 2)) == 1
