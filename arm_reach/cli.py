@@ -247,6 +247,13 @@ def cmd_compare(args: argparse.Namespace) -> int:
         for b in bars:
             b.close()
     print(f"{len(todo)} runs in {out} ({wall / 60:.1f} min this time)")
+    left = [m.name for m in todo if m.status(out) != "done"]
+    if left:  # stopped at story boundaries (OUT/STOP)
+        print(f"stopped as asked: {len(left)} runs unfinished ({', '.join(left)}); the same "
+              "command resumes them")
+    if stories_done(out, names) == 0:
+        print("no story has finished yet, so there is no report")
+        return 0
     print(f"report: {report(out)}")
     return 0
 
@@ -325,7 +332,10 @@ def build_parser() -> argparse.ArgumentParser:
     c = sub.add_parser("compare", help="both conditions over several seeds, then the report",
                        description="Run every (condition, seed) member as an ordinary train run "
                        "in OUT/CONDITION_seedN; a rerun skips finished runs and resumes killed "
-                       "ones. Ends with `arm-reach report OUT`.")
+                       "ones. Ends with `arm-reach report OUT`. To stop without losing the "
+                       "stories in progress, make a file OUT/STOP (`touch OUT/STOP`): each "
+                       "run stops at the end of its story (not on Ray), and the same command "
+                       "resumes them.")
     c.add_argument("config", help="YAML config or packaged name, e.g. quick")
     c.add_argument("--seeds", type=int, default=3,
                    help="seeds per condition (default 3): FIRST..FIRST+N-1")

@@ -92,12 +92,20 @@ def check_existing(todo: list[Member], out: Path) -> None:
                                   f"{more}); give a new --out{hint}")
 
 
+STOP = "STOP"  # a file of this name in a comparison folder stops its runs at a story's end
+
+
+def stop_asked(out: Path) -> Callable[[], bool]:
+    """Whether OUT/STOP exists: every run then stops at its next story boundary, resumable."""
+    return lambda: (out / STOP).exists()
+
+
 def run_member(member: Member, out: Path) -> str:
     """Train (or resume) one member into out/NAME; a finished member is left as it is."""
     from arm_reach.training.run import train
     status = member.status(out)
     if status != "done":
-        train(member.config, out / member.name, resume=status == "resume")
+        train(member.config, out / member.name, resume=status == "resume", stop=stop_asked(out))
     return member.name
 
 
@@ -135,7 +143,7 @@ def run_group(group: list[Member], out: Path,
     batched agent; `on_finish(i)` when member i is done, `on_story(i, row)` per story."""
     from arm_reach.training.lockstep import run_lockstep
     run_lockstep([(m.config, out / m.name, m.status(out) == "resume") for m in group],
-                 on_finish, on_story)
+                 on_finish, on_story, stop=stop_asked(out))
     return [m.name for m in group]
 
 
@@ -211,6 +219,9 @@ def compare(todo: list[Member], out: Path, workers: int = 2, backend: str = "loc
                 check_memory(m.config)
                 check_sizes(m.config)
     out.mkdir(parents=True, exist_ok=True)
+    if (out / STOP).exists():  # left by the stop that this command resumes from
+        (out / STOP).unlink()
+        log.warning("removed %s: the runs go on", out / STOP)
     t = time.perf_counter()
     todo = [m for m in todo if m.status(out) != "done"]
     if lockstep and workers == 1:

@@ -240,3 +240,44 @@ def test_lockstep_groups_are_dealt_by_the_stories_left(tmp_path):
     assert sorted(left) == [14, 15]  # of 29: as even as whole members allow
     assert sorted(m.name for g in groups for m in g) == sorted(done)
     assert len(deal(todo[:1], tmp_path, 2)) == 1
+
+
+def test_a_stop_file_stops_every_run_at_a_story_end_and_the_rerun_resumes_exactly(tmp_path,
+                                                                                   capsys):
+    """OUT/STOP, made while a lockstep group trains: each member stops at the end of its
+    story (none is lost half-way), the command says so, and the same command again finishes
+    the runs as if they had never stopped."""
+    from arm_reach.compare import STOP, compare
+    over = ["story.count=3", "story.max_episodes=5"]
+    todo = members("smoke", 2, ["baseline", "simplification"], over)
+    out = tmp_path / "cmp"
+
+    def stop_after_first_story(*_):
+        if any((out / m.name / "stories.csv").is_file() for m in todo):
+            (out / STOP).touch()
+    compare(todo, out, workers=1, lockstep=True, on_progress=stop_after_first_story)
+    for m in todo:
+        rows = read_csv(out / m.name / "stories.csv")
+        state = torch.load(out / m.name / "checkpoint.pt", weights_only=False)
+        assert 1 <= len(rows) < 3 and state["next_story"] == len(rows), m.name
+        assert not (out / m.name / "agent.pt").exists()
+    argv = ["compare", "smoke", "--seeds", "2", "--lockstep", "--workers", "1", "--out", str(out),
+            "-q", *[a for o in over for a in ("--set", o)]]
+    (out / STOP).touch()
+    assert main(argv) == 0  # a stop file left from before is removed: the runs go on
+    assert "stopped as asked" not in capsys.readouterr().out
+    assert not (out / STOP).exists()
+    for m in todo:
+        ref = train(m.config, tmp_path / "ref" / m.name)
+        assert (out / m.name / "episodes.csv").read_text() == (ref / "episodes.csv").read_text()
+        assert_same_agent(out / m.name / "agent.pt", ref / "agent.pt")
+
+
+def test_compare_says_which_runs_a_stop_left_unfinished(tmp_path, capsys, monkeypatch):
+    from arm_reach import compare as cmp
+    monkeypatch.setattr(cmp, "stop_asked", lambda out: lambda: True)  # stop at once
+    argv = ["compare", "smoke", "--seeds", "1", "--lockstep", "--workers", "1", "--out",
+            str(tmp_path / "cmp"), "-q", *TINY]
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    assert "stopped as asked: 2 runs unfinished (baseline_seed0, simplification_seed0)" in printed

@@ -36,16 +36,19 @@ def build_lockstep(configs: list[Config]) -> tuple[DDPG, list]:
 
 def run_lockstep(members: list[tuple[Config, Path, bool]],
                  on_finish: Callable[[int], None] | None = None,
-                 on_story: Callable[[int, dict], None] | None = None) -> list[Path]:
+                 on_story: Callable[[int, dict], None] | None = None,
+                 stop: Callable[[], bool] | None = None) -> list[Path]:
     """Train (or resume) every (config, run_dir, resume) member in lockstep; `on_finish(i)`
-    when member i is done, `on_story(i, row)` after each of its stories."""
+    when member i is done (or stopped: `stop()` true at one of its story boundaries),
+    `on_story(i, row)` after each of its stories."""
     configs = [c for c, _, _ in members]
     torch.set_num_threads(configs[0].torch_threads)
     made = [Path(d) for _, d, _ in members if not Path(d).exists()]
     try:
         agent, learners = build_lockstep(configs)
         runs = [run_member(lr, run_dir, resume,
-                           on_story=None if on_story is None else (lambda r, i=i: on_story(i, r)))
+                           on_story=None if on_story is None else (lambda r, i=i: on_story(i, r)),
+                           stop=stop)
                 for i, (lr, (_, run_dir, resume)) in enumerate(zip(learners, members))]
         return drive_batched(runs, learners, agent, on_finish)
     except Exception:

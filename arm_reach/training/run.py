@@ -268,17 +268,19 @@ ENGINES = ("batched", "reference")
 
 def train(config: Config, run_dir: Path, resume: bool = False,
           on_episode: Callable[[dict], None] | None = None,
-          on_story: Callable[[dict], None] | None = None, engine: str = "batched") -> Path:
+          on_story: Callable[[dict], None] | None = None, engine: str = "batched",
+          stop: Callable[[], bool] | None = None) -> Path:
     """Run (or, with `resume`, continue) the stories of `config` into `run_dir`. `engine`
     runs the steps: `batched` (fast, `training.batched`) or `reference` (dm_control's
-    `Environment.step`, `training.stories.run_episode`); both compute the same run."""
+    `Environment.step`, `training.stories.run_episode`); both compute the same run. If
+    `stop()` is true at a story boundary, the run stops there, resumable."""
     if engine not in ENGINES:
         raise ValueError(f"engine: allowed are {list(ENGINES)}, got {engine!r}")
     torch.set_num_threads(config.torch_threads)
     check_update(config.agent)
     check_memory(config)
     learner = build_learner(config)
-    run = run_member(learner, run_dir, resume, on_episode, on_story)
+    run = run_member(learner, run_dir, resume, on_episode, on_story, stop)
     if engine == "reference":
         return drive(run, learner)
     return drive_batched([run], [learner], learner.agent.agent)[0]
@@ -286,8 +288,10 @@ def train(config: Config, run_dir: Path, resume: bool = False,
 
 def run_member(learner: Learner, run_dir: Path, resume: bool = False,
                on_episode: Callable[[dict], None] | None = None,
-               on_story: Callable[[dict], None] | None = None) -> Requests:
-    """The run as a generator of agent requests (see `training.stories`); returns run_dir."""
+               on_story: Callable[[dict], None] | None = None,
+               stop: Callable[[], bool] | None = None) -> Requests:
+    """The run as a generator of agent requests (see `training.stories`); returns run_dir.
+    If `stop()` is true at a story boundary, it returns there, unfinished and resumable."""
     run_dir, config = Path(run_dir), learner.config
     train_targets, test_targets = target_layout(learner.env.physics, config.layout)
     order = story_order(config, len(train_targets))
@@ -352,6 +356,9 @@ def run_member(learner: Learner, run_dir: Path, resume: bool = False,
 
     t_run = time.perf_counter() - wall0
     for story in range(start, len(order)):
+        if stop is not None and stop():
+            log.info("%s stopped after story %d of %d, as asked", run_dir, story, len(order))
+            return run_dir
         t0 = time.perf_counter()
         target = train_targets[order[story]]
         number = story + 1  # stories are numbered from 1
