@@ -6,11 +6,13 @@ Rerunning the same comparison skips finished members and resumes killed ones.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import multiprocessing as mp
+import os
 import time
 import zipfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
@@ -93,6 +95,7 @@ def check_existing(todo: list[Member], out: Path) -> None:
 
 
 STOP = "STOP"  # a file of this name in a comparison folder stops its runs at a story's end
+LOCK = ".compare.lock"  # held by the compare running on the folder
 
 
 def stop_asked(out: Path) -> Callable[[], bool]:
@@ -104,8 +107,9 @@ def run_member(member: Member, out: Path) -> str:
     """Train (or resume) one member into out/NAME; a finished member is left as it is."""
     from arm_reach.training.run import train
     status = member.status(out)
-    if status != "done":
-        train(member.config, out / member.name, resume=status == "resume", stop=stop_asked(out))
+    stop = stop_asked(out)
+    if status != "done" and not stop():  # a member still waiting when a stop came: not begun
+        train(member.config, out / member.name, resume=status == "resume", stop=stop)
     return member.name
 
 
@@ -130,10 +134,12 @@ def deal(todo: list[Member], out: Path, groups: int) -> list[list[Member]]:
     dealt: list[list[Member]] = [[] for _ in range(min(groups, len(todo)))]
     load = [0] * len(dealt)
     for i in sorted(range(len(todo)), key=lambda i: -left[i]):
-        g = load.index(min(load))
+        # the group with the fewest stories left, then the fewest members (a member with
+        # none left, killed before its agent.pt, still needs a group of its own to finish)
+        g = min(range(len(dealt)), key=lambda k: (load[k], len(dealt[k])))
         dealt[g].append(todo[i])
-        load[g] += left[i]
-    return [sorted(g, key=todo.index) for g in dealt]
+        load[g] += max(left[i], 0)
+    return [sorted(g, key=todo.index) for g in dealt if g]
 
 
 def run_group(group: list[Member], out: Path,
@@ -219,11 +225,48 @@ def compare(todo: list[Member], out: Path, workers: int = 2, backend: str = "loc
                 check_memory(m.config)
                 check_sizes(m.config)
     out.mkdir(parents=True, exist_ok=True)
-    if (out / STOP).exists():  # left by the stop that this command resumes from
-        (out / STOP).unlink()
-        log.warning("removed %s: the runs go on", out / STOP)
-    t = time.perf_counter()
-    todo = [m for m in todo if m.status(out) != "done"]
+    with _only_compare(out):
+        if (out / STOP).exists():  # left by the stop that this command resumes from
+            (out / STOP).unlink()
+            log.warning("removed %s: the runs go on", out / STOP)
+        t = time.perf_counter()
+        todo = [m for m in todo if m.status(out) != "done"]
+        if todo:
+            _run(todo, out, workers, backend, address, on_progress, lockstep)
+        return time.perf_counter() - t
+
+
+@contextlib.contextmanager
+def _only_compare(out: Path) -> Iterator[None]:
+    """Hold OUT/.compare.lock while this comparison runs: a second compare on the same folder
+    (which would train the same runs twice, or take away the first one's STOP) is refused.
+    The lock goes with the process, however it ends. (Where fcntl is missing, no lock.)"""
+    try:
+        import fcntl
+    except ImportError:
+        yield
+        return
+    with open(out / LOCK, "a+") as f:
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            f.seek(0)
+            pid = f.read().strip() or "?"
+            raise ValueError(f"--out: {out} is in use by another compare (process {pid}); wait "
+                             f"for it, or stop it (touch {out / STOP})") from None
+        f.seek(0)
+        f.truncate()
+        f.write(str(os.getpid()))
+        f.flush()
+        try:
+            yield
+        finally:
+            (out / LOCK).unlink(missing_ok=True)
+            fcntl.flock(f, fcntl.LOCK_UN)
+
+
+def _run(todo: list[Member], out: Path, workers: int, backend: str, address: str | None,
+         on_progress: Callable[[int, int], None] | None, lockstep: bool) -> None:
     if lockstep and workers == 1:
         finished: list[int] = []
 
@@ -237,4 +280,3 @@ def compare(todo: list[Member], out: Path, workers: int = 2, backend: str = "loc
     else:
         from arm_reach.distributed import run_ray
         run_ray(todo, out, address, on_progress)
-    return time.perf_counter() - t

@@ -281,3 +281,54 @@ def test_compare_says_which_runs_a_stop_left_unfinished(tmp_path, capsys, monkey
     assert main(argv) == 0
     printed = capsys.readouterr().out
     assert "stopped as asked: 2 runs unfinished (baseline_seed0, simplification_seed0)" in printed
+
+
+def test_deal_gives_every_group_a_member_even_with_none_left_to_run(tmp_path):
+    """Members killed after their last story but before agent.pt have no stories left; they
+    still go to separate groups, and no group is empty."""
+    from arm_reach.compare import deal
+    todo = members("smoke", 2, ["baseline"], ["story.count=2"])
+    for m in todo:
+        (tmp_path / m.name).mkdir()
+        (tmp_path / m.name / "stories.csv").write_text("story\n1\n2\n")
+    assert [len(g) for g in deal(todo, tmp_path, 2)] == [1, 1]
+    assert [len(g) for g in deal(todo, tmp_path, 5)] == [1, 1]
+
+
+def test_a_lockstep_rerun_of_a_finished_comparison_has_nothing_to_do(tmp_path):
+    argv = ["compare", "smoke", "--seeds", "1", "--lockstep", "--workers", "1", "--out",
+            str(tmp_path / "cmp"), "-q", *TINY]
+    assert main(argv) == 0
+    assert main(argv) == 0
+
+
+def test_a_second_compare_on_a_folder_in_use_is_refused(tmp_path, capsys):
+    import fcntl
+
+    from arm_reach.compare import LOCK
+    out = tmp_path / "cmp"
+    out.mkdir()
+    with open(out / LOCK, "w") as f:  # as the compare already running there holds it
+        f.write("4242")
+        f.flush()
+        fcntl.flock(f, fcntl.LOCK_EX)
+        (out / "STOP").touch()
+        assert main(["compare", "smoke", "--seeds", "1", "--out", str(out), "-q", *TINY]) == 2
+    err = capsys.readouterr().err
+    assert "is in use by another compare (process 4242)" in err, err
+    assert (out / "STOP").exists()  # the first one's stop is not taken away
+    assert not any(p.is_dir() for p in out.iterdir())
+    assert main(["compare", "smoke", "--seeds", "1", "--out", str(out), "-q", *TINY]) == 0
+    assert not (out / LOCK).exists() and not (out / "STOP").exists()
+
+
+def test_a_stop_leaves_waiting_members_unbegun(tmp_path, capsys):
+    """Without --lockstep, members that wait for a process when the stop comes do not start."""
+    out = tmp_path / "cmp"
+    out.mkdir()
+    from arm_reach.compare import STOP, compare, run_member
+    todo = members("smoke", 1, ["baseline", "simplification"], ["story.count=1"])
+    compare(todo[:0], out)  # nothing to do: creates no folder
+    (out / STOP).touch()
+    assert run_member(todo[0], out) == todo[0].name
+    assert not (out / todo[0].name).exists()

@@ -312,8 +312,8 @@ def run_member(learner: Learner, run_dir: Path, resume: bool = False,
             return run_dir
         if ckpt.exists():
             state = load_torch(ckpt, "a resume checkpoint", config.agent.device)
-            if not (isinstance(state, dict) and isinstance(state.get("next_story"), int)
-                    and state["next_story"] >= 0):
+            story = state.get("next_story") if isinstance(state, dict) else None
+            if isinstance(story, bool) or not isinstance(story, int) or story < 0:
                 raise ValueError(f"{ckpt}: not a resume checkpoint (no story number); it is "
                                  "written by train at each story's end")
             _check_trained_with(run_dir, state, config)
