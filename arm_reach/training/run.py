@@ -221,7 +221,7 @@ def _check_trained_with(run_dir: Path, state: dict, config: Config) -> None:
     where = run_dir / "checkpoint.pt"
     data = state
     if not isinstance(state.get("config"), dict):
-        where = run_dir / "checkpoints" / f"story_{state.get('next_story', 0):04d}.pt"
+        where = run_dir / "checkpoints" / f"story_{state['next_story']:04d}.pt"
         if not where.is_file():
             return
         data = load_torch(where, "an arm-reach agent", config.agent.device)
