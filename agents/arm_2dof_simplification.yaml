@@ -1,4 +1,4 @@
-seed: 0
+seed: 4
 torch_threads: 1
 env:
   arm: arm_2dof
@@ -6,6 +6,8 @@ env:
   success_reward: 10.0
   step_penalty: 0.001
   action_deg: 1.0
+  joints: servo
+  observe_size: false
 layout:
   train:
     radii:
@@ -36,12 +38,15 @@ curriculum:
   delta_plus: 0.006
   delta_minus: 0.003
 story:
-  count: 3
+  count: null
+  end_rule: consecutive
   reliable_successes: 20
   fine_tune_episodes: 50
-  max_episodes: 400
+  max_steps: 300000
+  max_episodes: 1500
 memory:
   capacity: 1000000
+  relabel_size: false
 agent:
   hidden:
   - 400
@@ -54,6 +59,8 @@ agent:
   sigma_end: 0.05
   sigma_episodes: 300
   device: cpu
+  compile: true
+  update: auto
 evaluation:
   every: 1
   seed: 12345
