@@ -5,10 +5,12 @@
 
 Each setting is an ordinary `train` run of the first N stories (simplification condition),
 beside a baseline run on the same targets and seed; the table gives the learning steps each
-needed. Evaluation is off: only training targets are seen. Settings are in units of the
-config's own S_min, so that one grid serves every arm (sizes scale with the reach): for the
-2-DoF arm (S_min 0.01 m) `spec` is SPEC section 4's 0.04, 0.004, 0.002. Finished runs are
-skipped and killed ones resumed, so the script can be rerun.
+needed, then where each story's episodes ran (at S_max, at S_min), which says more where
+stories end at the cap. Evaluation is off: only training targets are seen. Settings are in
+units of the config's own S_min, so that one grid serves every arm (sizes scale with the
+reach): for the 2-DoF arm (S_min 0.01 m) `spec` is SPEC section 4's first defaults, 0.04,
+0.004, 0.002 (still arm_6dof's, in its units), and `large` its present ones, 0.06, 0.006, 0.003.
+Finished runs are skipped and killed ones resumed, so the script can be rerun.
 """
 
 from __future__ import annotations
@@ -93,6 +95,25 @@ def main() -> None:
             sz = sizes(n, s_min) if n in SETTINGS else ("-", "-", "-")
             print(f"{n:<12} {s:>4} {sz[0]:>7} {sz[1]:>7} {sz[2]:>7}  {per}  {cum:>8} "
                   f"{cum / base:>6.2f}")
+
+    # where a story ends at the cap, its steps say little: where did its episodes run?
+    print("\nwhere the episodes ran, per story: episodes at S_max (success rate there), at "
+          "S_min (successes), and the smallest size reached")
+    for s in seeds:
+        for n in names:
+            eps = read_csv(folder[n, s] / "episodes.csv")
+            cells = []
+            for story in sorted({int(e["story"]) for e in eps}):
+                sz = [(float(e["target_size"]), e["success"] == "1") for e in eps
+                      if int(e["story"]) == story]
+                low = min(x for x, _ in sz)
+                at_max = [ok for x, ok in sz
+                          if n in SETTINGS and x >= sizes(n, s_min)[0] - 1e-9]
+                at_min = [ok for x, ok in sz if x <= s_min + 1e-9]
+                rate = f"{sum(at_max) / len(at_max):.2f}" if at_max else "-"
+                cells.append(f"{len(at_max):>4} ({rate}) {len(at_min):>4} ({sum(at_min)}) "
+                             f"{low:.3g}")
+            print(f"{n:<12} {s:>4}  " + "  |  ".join(cells))
 
 
 if __name__ == "__main__":
