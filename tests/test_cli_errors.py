@@ -299,8 +299,11 @@ def _interrupt(cmd, tmp_path, wait_for, timeout=120):
     whether any process of its group outlived it by more than a few seconds."""
     import signal
     import time
+    # a suite started in the background (`cmd &`) inherits SIGINT ignored, and so would the
+    # command, which would then never see the Ctrl-C: give it the default, as a terminal does
     proc = subprocess.Popen([sys.executable, "-m", "arm_reach.cli", *cmd],
                             env={**os.environ, "MUJOCO_GL": "disable"}, start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + timeout
     while time.time() < deadline and not wait_for() and proc.poll() is None:
