@@ -260,9 +260,8 @@ def _only_compare(out: Path) -> Iterator[None]:
         f.flush()
         try:
             yield
-        finally:
+        finally:  # closing the file releases the lock
             (out / LOCK).unlink(missing_ok=True)
-            fcntl.flock(f, fcntl.LOCK_UN)
 
 
 def _run(todo: list[Member], out: Path, workers: int, backend: str, address: str | None,

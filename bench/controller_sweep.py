@@ -16,8 +16,10 @@ Finished runs are skipped and killed ones resumed, so the script can be rerun.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
+from collections import defaultdict
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
@@ -101,14 +103,14 @@ def main() -> None:
           "S_min (successes), and the smallest size reached")
     for s in seeds:
         for n in names:
-            eps = read_csv(folder[n, s] / "episodes.csv")
+            s_max = sizes(n, s_min)[0] if n in SETTINGS else math.inf  # the baseline: none
+            by_story: dict[int, list[tuple[float, bool]]] = defaultdict(list)
+            for e in read_csv(folder[n, s] / "episodes.csv"):
+                by_story[int(e["story"])].append((float(e["target_size"]), e["success"] == "1"))
             cells = []
-            for story in sorted({int(e["story"]) for e in eps}):
-                sz = [(float(e["target_size"]), e["success"] == "1") for e in eps
-                      if int(e["story"]) == story]
+            for sz in (by_story[k] for k in sorted(by_story)):
                 low = min(x for x, _ in sz)
-                at_max = [ok for x, ok in sz
-                          if n in SETTINGS and x >= sizes(n, s_min)[0] - 1e-9]
+                at_max = [ok for x, ok in sz if x >= s_max - 1e-9]
                 at_min = [ok for x, ok in sz if x <= s_min + 1e-9]
                 rate = f"{sum(at_max) / len(at_max):.2f}" if at_max else "-"
                 cells.append(f"{len(at_max):>4} ({rate}) {len(at_min):>4} ({sum(at_min)}) "

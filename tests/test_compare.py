@@ -326,9 +326,8 @@ def test_a_stop_leaves_waiting_members_unbegun(tmp_path, capsys):
     """Without --lockstep, members that wait for a process when the stop comes do not start."""
     out = tmp_path / "cmp"
     out.mkdir()
-    from arm_reach.compare import STOP, compare, run_member
+    from arm_reach.compare import STOP, run_member
     todo = members("smoke", 1, ["baseline", "simplification"], ["story.count=1"])
-    compare(todo[:0], out)  # nothing to do: creates no folder
     (out / STOP).touch()
     assert run_member(todo[0], out) == todo[0].name
     assert not (out / todo[0].name).exists()

@@ -41,8 +41,6 @@ def run_lockstep(members: list[tuple[Config, Path, bool]],
     """Train (or resume) every (config, run_dir, resume) member in lockstep; `on_finish(i)`
     when member i is done (or stopped: `stop()` true at one of its story boundaries),
     `on_story(i, row)` after each of its stories."""
-    if not members:
-        return []
     configs = [c for c, _, _ in members]
     torch.set_num_threads(configs[0].torch_threads)
     made = [Path(d) for _, d, _ in members if not Path(d).exists()]
