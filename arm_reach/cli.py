@@ -3,13 +3,19 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import errno
 import json
 import logging
 import os
 import re
+import signal
 import sys
+import threading
+from collections.abc import Iterator
 from pathlib import Path
+
+from arm_reach.errors import Terminated
 
 EXIT_BAD_INPUT = 2
 
@@ -98,16 +104,16 @@ def cmd_train(args: argparse.Namespace) -> int:
                                      f"resume, and {run_dir} was left as it was found"
                                      ) from None
         raise
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as e:
         for b in bars:
             b.close()
         if (run_dir / "config.yaml").is_file():
-            print(f"interrupted; resume with: arm-reach train --resume {run_dir} (the story "
+            print(f"{_stopped(e)}; resume with: arm-reach train --resume {run_dir} (the story "
                   "in progress starts again)", file=sys.stderr)
         else:
-            print("interrupted before the run directory was made; nothing to resume",
+            print(f"{_stopped(e)} before the run directory was made; nothing to resume",
                   file=sys.stderr)
-        return 130
+        return _stop_code(e)
     finally:
         for b in bars:
             b.close()
@@ -444,6 +450,33 @@ def _in_a_run(filename) -> bool:
         return False
 
 
+def _stopped(e: KeyboardInterrupt) -> str:
+    return "terminated (SIGTERM)" if isinstance(e, Terminated) else "interrupted"
+
+
+def _stop_code(e: KeyboardInterrupt) -> int:
+    return 143 if isinstance(e, Terminated) else 130  # 128 + the signal's number
+
+
+def _on_sigterm(signum, frame) -> None:
+    raise Terminated
+
+
+@contextlib.contextmanager
+def _sigterm_as_ctrl_c() -> Iterator[None]:
+    """SIGTERM (a scheduler's stop, `kill PID`) stops a command as Ctrl-C does: a message, the
+    resume command, the workers stopped, exit code 143; by default it would end the process at
+    once, without a word and with its workers left running."""
+    if threading.current_thread() is not threading.main_thread():  # only there may handlers go
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     try:
@@ -473,7 +506,8 @@ def main(argv: list[str] | None = None) -> int:
     from arm_reach.errors import NativeBuildError, NonFiniteLossError, RenderError, RunExistsError
     try:
         try:
-            return args.func(args)
+            with _sigterm_as_ctrl_c():
+                return args.func(args)
         except BaseException:
             _close_bars()  # an error's message starts on a line of its own
             raise
@@ -506,13 +540,13 @@ def main(argv: list[str] | None = None) -> int:
             raise
         print(f"arm-reach {args.command}: error: {e}", file=sys.stderr)  # mujoco's own check
         return 4
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as e:
         again = {"train": "before the run directory was made; nothing to resume",
                  "compare": "; finished runs are kept, and the same compare command again "
                             "resumes the others"}
-        print(f"interrupted{' ' if args.command == 'train' else ''}"
+        print(f"{_stopped(e)}{' ' if args.command == 'train' else ''}"
               f"{again.get(args.command, '')}", file=sys.stderr)
-        return 130
+        return _stop_code(e)
 
 
 if __name__ == "__main__":

@@ -17,7 +17,7 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
 
-from arm_reach.config import Config, ConfigError, load_config
+from arm_reach.config import Config, ConfigError, load_config, parse_override
 
 log = logging.getLogger(__name__)
 
@@ -49,14 +49,40 @@ def members(config_source: str | Path, seeds: int, conditions: list[str],
     if first_seed < 0:
         raise ValueError(f"--first-seed: must be >= 0, got {first_seed}")
     for text in overrides:  # compare sets these per member: an override would be lost
-        key = text.partition("=")[0].strip()
-        if key in ("seed", "curriculum.condition"):
-            flag = "--first-seed and --seeds" if key == "seed" else "--conditions"
-            raise ValueError(f"--set {key}: compare sets it for each member; use {flag}")
+        for key, flag in (("seed", "--first-seed and --seeds"),
+                          ("curriculum.condition", "--conditions")):
+            if _sets(parse_override(text), key):
+                raise ValueError(f"--set {key}: compare sets it for each member; use {flag}")
     return [Member(f"{c}_seed{s}", load_config(config_source, [*overrides,
                                                                f"curriculum.condition={c}",
                                                                f"seed={s}"]))
             for c in conditions for s in range(first_seed, first_seed + seeds)]
+
+
+def _sets(override: dict, key: str) -> bool:
+    """Whether an override (`parse_override`'s) sets the dotted key, or replaces the mapping
+    that holds it (`--set 'curriculum={condition: baseline}'`)."""
+    node: object = override
+    for part in key.split("."):
+        if not isinstance(node, dict):
+            return True
+        if part not in node:
+            return False
+        node = node[part]
+    return True
+
+
+def check_not_in_a_run(out: Path) -> None:
+    """Refuse a comparison folder that is a run directory (a comparison's own folder holds no
+    config.yaml) or lies directly in one: its members and report would be written among that
+    run's own files."""
+    parent = out.resolve().parent
+    for folder, inside in ((out, False), (parent, True)):
+        marks = ["config.yaml"] + (["stories.csv"] if inside else [])
+        if all((folder / m).is_file() for m in marks):
+            raise ValueError(f"--out: {out} {'lies in' if inside else 'is'} the run directory "
+                             f"{folder} (it holds {' and '.join(marks)}); a comparison's folder "
+                             "holds one folder per member: give another --out")
 
 
 def check_existing(todo: list[Member], out: Path) -> None:
@@ -165,22 +191,24 @@ def run_local(todo: list[Member], out: Path, workers: int,
         tasks = [(run_member, m) for m in todo]
     ctx = mp.get_context("spawn")
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-        pending = {pool.submit(fn, arg, out) for fn, arg in tasks}
-        while pending:
-            finished, pending = wait(pending, timeout=2.0, return_when=FIRST_COMPLETED)
-            for f in finished:
-                if f.exception() is not None:  # stop the others now, not hours later
-                    for p in pending:
-                        p.cancel()
-                    # a running worker would otherwise go on to its end (hours), and the
-                    # command with it; it loses only its story in progress, as at a Ctrl-C
-                    workers_now = list((getattr(pool, "_processes", None) or {}).values())
-                    pool.shutdown(wait=False, cancel_futures=True)
-                    _stop(workers_now)
-                    raise f.exception()
-            if on_progress is not None:
-                done = sum(m.status(out) == "done" for m in todo)
-                on_progress(done, min(workers, len(todo) - done))
+        try:
+            pending = {pool.submit(fn, arg, out) for fn, arg in tasks}
+            while pending:
+                finished, pending = wait(pending, timeout=2.0, return_when=FIRST_COMPLETED)
+                for f in finished:
+                    if f.exception() is not None:  # stop the others now, not hours later
+                        raise f.exception()
+                if on_progress is not None:
+                    done = sum(m.status(out) == "done" for m in todo)
+                    on_progress(done, min(workers, len(todo) - done))
+        except BaseException:
+            # a running worker would otherwise go on to its end (hours), and the command with
+            # it, after a failed member or a SIGTERM to this process alone (a Ctrl-C reaches
+            # the workers too); each loses only its story in progress, as at a Ctrl-C
+            workers_now = list((getattr(pool, "_processes", None) or {}).values())
+            pool.shutdown(wait=False, cancel_futures=True)
+            _stop(workers_now)
+            raise
 
 
 def _stop(processes) -> None:
@@ -217,6 +245,7 @@ def compare(todo: list[Member], out: Path, workers: int = 2, backend: str = "loc
     elif todo:
         from arm_reach.agents.ddpg import check_update
         check_update(todo[0].config.agent)  # a C build that cannot be made fails here
+    check_not_in_a_run(out)
     check_existing(todo, out)
     if todo:
         from arm_reach.training.run import check_memory, check_sizes

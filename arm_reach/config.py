@@ -14,6 +14,7 @@ import dataclasses
 import json
 import math
 import re
+import reprlib
 import sys
 import types
 import typing
@@ -67,8 +68,24 @@ _Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _mapping
 
 
 def read_yaml(text: str) -> Any:
-    """Parse config YAML (see `_Loader`)."""
-    return yaml.load(text, Loader=_Loader)
+    """Parse config YAML (see `_Loader`); what it cannot read is a `yaml.YAMLError`."""
+    try:
+        return yaml.load(text, Loader=_Loader)
+    except RecursionError:  # [[[[...]]]] thousands deep
+        raise yaml.YAMLError("values nested too deeply") from None
+    except ValueError as e:  # an integer of more than Python's 4,300 digits, a bad date
+        raise yaml.YAMLError(f"a value that cannot be read ({str(e).split(';')[0]})") from None
+
+
+_REPR = reprlib.Repr()
+_REPR.maxlevel, _REPR.maxstring, _REPR.maxother, _REPR.maxlong = 2, 60, 60, 40
+_REPR.maxlist = _REPR.maxtuple = _REPR.maxdict = 6
+
+
+def show(value: Any) -> str:
+    """`repr(value)` cut to a readable length for a message (a config may hold a value that
+    YAML aliases make millions of characters long)."""
+    return _REPR.repr(value)
 
 
 def yaml_problem(e: yaml.YAMLError) -> str:
@@ -242,6 +259,20 @@ class Config:
                                        metadata={"help": "episodes recorded for videos"})
 
     def __post_init__(self) -> None:
+        for name in ("train", "test"):  # a layout that puts two targets on one point
+            t = getattr(self.layout, name)
+            for key in ("radii", "elevations_deg"):
+                values = getattr(t, key)
+                twice = sorted({v for v in values if values.count(v) > 1})
+                if twice:
+                    raise ConfigError(f"layout.{name}.{key}: each value at most once (two rings "
+                                      f"would hold the same targets), got {twice} twice")
+            poles = [e for e in t.elevations_deg if abs(e) == 90]
+            if poles and t.azimuths > 1:
+                raise ConfigError(f"layout.{name}.elevations_deg: {poles[0]} is the pole, where "
+                                  f"every azimuth gives the same point; with layout.{name}."
+                                  f"azimuths {t.azimuths}, allowed are elevations between -90 "
+                                  "and 90 exclusive")
         c = self.curriculum
         if c.s_max < c.s_min:
             raise ConfigError(f"curriculum.s_max: must be >= curriculum.s_min ({c.s_min}), "
@@ -287,11 +318,11 @@ def _convert(tp: Any, value: Any, key: str) -> Any:
     origin = typing.get_origin(tp)
     if dataclasses.is_dataclass(tp):
         if not isinstance(value, dict):
-            raise ConfigError(f"{key}: expected a mapping, got {value!r}")
+            raise ConfigError(f"{key}: expected a mapping, got {show(value)}")
         return _build(tp, value, key + ".")
     if origin is Literal:
         if value not in typing.get_args(tp):
-            raise ConfigError(f"{key}: allowed are {_type_name(tp)}, got {value!r}")
+            raise ConfigError(f"{key}: allowed are {_type_name(tp)}, got {show(value)}")
         return value
     if origin in (typing.Union, types.UnionType):
         args = typing.get_args(tp)
@@ -300,16 +331,20 @@ def _convert(tp: Any, value: Any, key: str) -> Any:
         return _convert(next(a for a in args if a is not type(None)), value, key)
     if origin is tuple:
         if not isinstance(value, (list, tuple)):
-            raise ConfigError(f"{key}: expected a {_type_name(tp)}, got {value!r}")
+            raise ConfigError(f"{key}: expected a {_type_name(tp)}, got {show(value)}")
         inner = typing.get_args(tp)[0]
         return tuple(_convert(inner, v, f"{key}[{i}]") for i, v in enumerate(value))
     if tp is float and isinstance(value, (int, float)) and not isinstance(value, bool):
-        return float(value)
+        try:
+            return float(value)
+        except OverflowError:  # an integer beyond any float
+            raise ConfigError(f"{key}: must be a finite number, got an integer of "
+                              f"{len(str(abs(value)))} digits") from None
     if tp is int and isinstance(value, float) and value.is_integer():
         return int(value)  # 1e6 written for a count
     if tp in (int, str, bool) and type(value) is tp:
         return value
-    raise ConfigError(f"{key}: expected {_type_name(tp)}, got {value!r}")
+    raise ConfigError(f"{key}: expected {_type_name(tp)}, got {show(value)}")
 
 
 def _check(f: dataclasses.Field, value: Any, key: str) -> None:
@@ -325,7 +360,7 @@ def _check(f: dataclasses.Field, value: Any, key: str) -> None:
             lo_s = "" if lo is None else f"{'>' if lo_open else '>='} {lo}"
             hi_s = "" if hi is None else f"<= {hi}"
             allowed = " and ".join(s for s in (lo_s, hi_s) if s)
-            raise ConfigError(f"{key}: must be {allowed}, got {v!r}")
+            raise ConfigError(f"{key}: must be {allowed}, got {show(v)}")
 
 
 def _build(cls: type, data: dict, prefix: str = "") -> Any:
@@ -333,7 +368,7 @@ def _build(cls: type, data: dict, prefix: str = "") -> Any:
     fields = {f.name: f for f in dataclasses.fields(cls)}
     unknown = sorted(str(k) for k in set(data) - set(fields))
     if unknown:
-        raise ConfigError(f"{prefix}{unknown[0]}: unknown key; allowed under "
+        raise ConfigError(f"{prefix}{show(unknown[0])[1:-1]}: unknown key; allowed under "
                           f"{prefix.rstrip('.') or 'the top level'} are {sorted(fields)}")
     kwargs = {}
     for name, value in data.items():
@@ -355,11 +390,13 @@ def resolve_config_path(name: str | Path) -> Path:
     path = Path(name)
     if path.is_file():
         return path
+    if path.is_dir():
+        raise ConfigError(f"config {show(str(name))}: a folder, where a YAML file belongs")
     packaged = data_dir("configs") / f"{Path(name).stem}.yaml"
     if path.suffix in ("", ".yaml") and packaged.is_file() and len(path.parts) == 1:
         return packaged
     names = sorted(p.stem for p in data_dir("configs").glob("*.yaml"))
-    raise ConfigError(f"config {str(name)!r}: no such file; packaged configs are {names}")
+    raise ConfigError(f"config {show(str(name))}: no such file; packaged configs are {names}")
 
 
 def _load_yaml(path: Path, seen: tuple[Path, ...] = ()) -> dict:
@@ -378,7 +415,8 @@ def _load_yaml(path: Path, seen: tuple[Path, ...] = ()) -> dict:
     if base is None:
         return data
     if not isinstance(base, str):
-        raise ConfigError(f"{path}: base: expected the name or path of one config, got {base!r}")
+        raise ConfigError(f"{path}: base: expected the name or path of one config, got "
+                          f"{show(base)}")
     base_path = path.parent / base
     if not base_path.is_file():
         try:
@@ -392,12 +430,12 @@ def parse_override(text: str) -> dict:
     """`agent.hidden=[400,400]` -> {"agent": {"hidden": [400, 400]}} (the value read as YAML)."""
     key, sep, raw = text.partition("=")
     if not sep or not key:
-        raise ConfigError(f"--set {text!r}: expected key.sub=value")
+        raise ConfigError(f"--set {show(text)}: expected key.sub=value")
     try:
         value = read_yaml(raw) if raw.strip() else None
     except yaml.YAMLError as e:
-        raise ConfigError(f"--set {text!r}: the value is not valid YAML ({yaml_problem(e)})"
-                          ) from None
+        raise ConfigError(f"--set {show(text)}: the value is not valid YAML "
+                          f"({yaml_problem(e)})") from None
     out: dict = {}
     node = out
     parts = key.strip().split(".")
@@ -422,6 +460,13 @@ def load_config(source: str | Path | dict | None = None, overrides: list[str] = 
 
 def from_dict(data: dict) -> Config:
     return _build(Config, data)
+
+
+def checked(config: Any, prefix: str = "") -> Any:
+    """A config dataclass made in code (`EnvConfig(max_steps=0)`), checked as one read from
+    YAML is: an equal one, or a `ConfigError` naming the key (`prefix`, e.g. "env.", leads
+    it)."""
+    return _build(type(config), to_dict(config), prefix)
 
 
 def to_dict(config: Any) -> dict:

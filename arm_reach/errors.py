@@ -15,3 +15,7 @@ class RenderError(RuntimeError):
 
 class NativeBuildError(RuntimeError):
     """agent.update: native could not build its C update (no C compiler, or it failed)."""
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (a scheduler's stop, `kill PID`): handled as a Ctrl-C, with exit code 143."""

@@ -9,6 +9,7 @@ import io
 import os
 import re
 import tempfile
+import zipfile
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
@@ -218,6 +219,10 @@ def load_torch(path: Path | str, what: str, map_location: str = "cpu") -> Any:
     if not path.is_file():
         raise FileNotFoundError(f"{what} not found: {path}")
     with open(path, "rb") as f:  # a file that cannot be read is the OSError of its path
+        if not zipfile.is_zipfile(f):  # torch.save writes a zip archive; pickle would guess
+            raise ValueError(f"{path}: not {what}: not a torch file (a zip archive), or a "
+                             "damaged one")
+        f.seek(0)
         try:
             with warnings.catch_warnings(), torch.serialization.safe_globals(_numpy_globals()):
                 warnings.simplefilter("ignore")
@@ -231,5 +236,6 @@ def load_torch(path: Path | str, what: str, map_location: str = "cpu") -> Any:
         except MemoryError:
             raise
         except Exception as e:  # a truncated, empty or foreign file
-            raise ValueError(f"{path}: not {what} ({type(e).__name__}: "
-                             f"{str(e).splitlines()[0] if str(e) else 'damaged'})") from None
+            first = str(e).splitlines()[0].split(" (Could this")[0][:120] if str(e) else ""
+            raise ValueError(f"{path}: not {what}: not a torch file, or a damaged one "
+                             f"({type(e).__name__}{': ' + first if first else ''})") from None

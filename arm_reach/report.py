@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 import re
-from collections import defaultdict
+from collections import Counter, defaultdict
 from pathlib import Path
 
 import numpy as np
@@ -23,7 +23,8 @@ _NAME = re.compile(r"^(?P<condition>[a-z_]+)_seed(?P<seed>\d+)$")
 
 
 # the columns the report reads: "number", "number or empty" (not evaluated), or "text"
-STORY_COLUMNS = {"story": "number", "steps": "number", "cum_steps": "number",
+STORY_COLUMNS = {"story": "number", "episodes": "number", "steps": "number",
+                 "cum_steps": "number",
                  "solved": "number", "train_success": "number or empty",
                  "test_success": "number or empty", "wall_s": "number"}
 EPISODE_COLUMNS = {"story": "number", "episode": "number", "target_size": "number",
@@ -67,7 +68,7 @@ def load_runs(out: Path) -> dict[str, list[dict]]:
         if not (m and (d / "stories.csv").is_file()):
             continue
         stories = _table(d / "stories.csv", STORY_COLUMNS)
-        if not stories:
+        if not stories and not (d / "agent.pt").is_file():  # killed in its first story
             continue
         runs[m["condition"]].append({
             "seed": int(m["seed"]), "dir": d, "stories": stories,
@@ -225,14 +226,44 @@ def _fmt_ci(mean: float, lo: float, hi: float, digits: int = 0) -> str:
     return f"{mean:,.{digits}f} [{lo:,.{digits}f}, {hi:,.{digits}f}]"
 
 
+def _check_rows(run: dict, config) -> None:
+    """A run's rows, checked against each other and its config: stories 1 to n in order (0
+    to n - 1 in runs of earlier versions), each with the episodes stories.csv counts for it,
+    and every story if the run finished. Rows removed by hand would otherwise drop a story, or
+    a whole condition, unseen."""
+    from arm_reach.env.layout import set_size
+    d = run["dir"]
+    numbers = [int(float(r["story"])) for r in run["stories"]]
+    first = 0 if numbers[:1] == [0] else 1  # earlier versions counted stories from 0
+    if numbers != list(range(first, first + len(numbers))):
+        raise ValueError(f"{d}/stories.csv: its stories are not {first} to "
+                         f"{first + len(numbers) - 1} in order; rows were removed or the file "
+                         "was edited: the file is damaged")
+    total = config.story.count or set_size(config.layout.train)
+    if run["done"] and len(numbers) != total:
+        raise ValueError(f"{d}/stories.csv: holds {len(numbers)} "
+                         f"stor{'y' if len(numbers) == 1 else 'ies'}, but the run finished "
+                         f"all {total} (it has agent.pt); rows were removed: the file is "
+                         "damaged")
+    # (episodes.csv is written before stories.csv: a kill between them leaves the next
+    # story's episodes there, which a resume drops)
+    counts = Counter(int(float(e["story"])) for e in run["episodes"])
+    for r, n in zip(run["stories"], numbers):
+        if counts[n] != int(float(r["episodes"])):
+            raise ValueError(f"{d}/episodes.csv: holds {counts[n]} episodes of story {n}, but "
+                             f"stories.csv counts {int(float(r['episodes']))}; rows were removed "
+                             "or the file was edited: the file is damaged")
+
+
 def _same_config(runs: dict) -> None:
     """Refuse runs that differ in more than their seed and condition: the report would set
-    them side by side as one comparison."""
+    them side by side as one comparison; and runs whose rows do not add up (`_check_rows`)."""
     from arm_reach.config import ConfigError, member_differences
     from arm_reach.training.run import load_run_config
     first = None
     for r in sorted((r for rs in runs.values() for r in rs), key=lambda r: r["dir"].name):
         config = load_run_config(r["dir"])  # a run folder without one is refused
+        _check_rows(r, config)
         if first is None:
             first = (r["dir"].name, config)
             continue

@@ -48,13 +48,13 @@ def case(tmp_path):
         AGENTS / "arm_2dof_simplification.yaml", ["memory.capacity=1000"])))
     (wrong / "checkpoint.pt").write_bytes((AGENTS / "arm_2dof_simplification.pt").read_bytes())
     # comparison folders whose one run is damaged in one way each
-    header = "story,steps,cum_steps,solved,train_success,test_success,wall_s\n"
+    header = "story,episodes,steps,cum_steps,solved,train_success,test_success,wall_s\n"
     episodes = "story,episode,target_size,success,phase\n1,1,0.04,1,learn\n"
     for name, stories, eps, config in [
             ("no_column", "story,steps\n1,10\n", episodes, None),
-            ("not_number", header + "1,10,10,1,abc,0.5,1.0\n", episodes, None),
-            ("no_episodes", header + "1,10,10,1,0.5,0.5,1.0\n", None, None),
-            ("bad_config", header + "1,10,10,1,0.5,0.5,1.0\n", episodes, "seed: [\n")]:
+            ("not_number", header + "1,1,10,10,1,abc,0.5,1.0\n", episodes, None),
+            ("no_episodes", header + "1,1,10,10,1,0.5,0.5,1.0\n", None, None),
+            ("bad_config", header + "1,1,10,10,1,0.5,0.5,1.0\n", episodes, "seed: [\n")]:
         run = src / name / "baseline_seed0"
         run.mkdir(parents=True)
         (run / "stories.csv").write_text(stories)
@@ -64,13 +64,13 @@ def case(tmp_path):
             (run / "config.yaml").write_text(config)
     (src / "not_finite" / "baseline_seed0").mkdir(parents=True)
     (src / "not_finite" / "baseline_seed0" / "stories.csv").write_text(
-        header + "1,nan,10,1,0.5,0.5,1.0\n")
+        header + "1,1,nan,10,1,0.5,0.5,1.0\n")
     (src / "not_finite" / "baseline_seed0" / "episodes.csv").write_text(episodes)
     # a comparison folder with runs of two configs
     for name, over in (("baseline_seed0", []), ("simplification_seed0", ["env.max_steps=50"])):
         run = src / "mixed" / name
         run.mkdir(parents=True)
-        (run / "stories.csv").write_text(header + "1,10,10,1,0.5,0.5,1.0\n")
+        (run / "stories.csv").write_text(header + "1,1,10,10,1,0.5,0.5,1.0\n")
         (run / "episodes.csv").write_text(episodes)
         (run / "config.yaml").write_text(dump_config(load_config("smoke", over)))
     # a run whose stories.csv is a folder
@@ -79,6 +79,23 @@ def case(tmp_path):
     (odd / "config.yaml").write_text(dump_config(load_config("smoke")))
     (src / "dup.yaml").write_text("agent:\n  gamma: 0.9\n  gamma: 0.8\n")
     (src / "listkey.yaml").write_text("? [1, 2]\n: 3\n")
+    # comparison folders whose rows do not add up: a finished run short of a story, episodes
+    # removed, a story removed from the middle
+    smoke = dump_config(load_config("smoke"))  # 2 stories
+    for name, rows, eps, done in [
+            ("short_of_a_story", "1,1,10,10,1,0.5,0.5,1.0\n", episodes, True),
+            ("lost_episodes", "1,2,10,10,1,0.5,0.5,1.0\n", episodes, False),
+            ("lost_story", "1,1,10,10,1,0.5,0.5,1.0\n3,1,10,20,1,0.5,0.5,1.0\n",
+             episodes + "3,1,0.04,1,learn\n", False)]:
+        run = src / name / "baseline_seed0"
+        run.mkdir(parents=True)
+        (run / "stories.csv").write_text(header + rows)
+        (run / "episodes.csv").write_text(eps)
+        (run / "config.yaml").write_text(smoke)
+        if done:
+            (run / "agent.pt").write_bytes(b"an agent")
+    (src / "junk.pt").write_text("not a torch file\n")
+    (src / "d.yaml").mkdir()
     # agent files with the right format tag but a damaged or mismatched content
     import torch
     agent = torch.load(AGENTS / "arm_2dof_simplification.pt", weights_only=False)
@@ -222,7 +239,7 @@ CASES = [  # (argv, exit code, what the message must name)
     (["train", "--resume", "{in}/lost_checkpoint"], 2,
      "checkpoint.pt: missing, but {in}/lost_checkpoint/stories.csv holds 2 stories"),
     # a comparison folder with a damaged run
-    (["report", "{in}/no_column"], 2, "stories.csv: no column 'cum_steps'"),
+    (["report", "{in}/no_column"], 2, "stories.csv: no column 'episodes'"),
     (["report", "{in}/not_number"], 2,
      "stories.csv: line 2, column 'train_success': 'abc' is not a finite number"),
     (["report", "{in}/no_episodes"], 2, "episodes.csv: missing"),
@@ -248,6 +265,41 @@ CASES = [  # (argv, exit code, what the message must name)
      "agent.device: allowed are 'cpu', 'cuda' or 'cuda:N', got 'cuda:00'"),
     (["train", "smoke", "--out", "{tmp}/run", "--set", "agent.device=cuda:99999999999999999999"],
      2, "agent.device: 'cuda:99999999999999999999' but this"),
+    # values Python itself cannot hold or read, said as the others are
+    (["layout", "smoke", "--set", "agent.actor_lr=1" + "0" * 400], 2,
+     "agent.actor_lr: must be a finite number, got an integer of 401 digits"),
+    (["layout", "smoke", "--set", "seed=" + "[" * 3000 + "]" * 3000], 2,
+     "the value is not valid YAML (values nested too deeply)"),
+    (["layout", "smoke", "--set", "seed=1" + "0" * 5000], 2,
+     "the value is not valid YAML (a value that cannot be read (Exceeds the limit"),
+    (["layout", "{in}/d.yaml"], 2, "d.yaml': a folder, where a YAML file belongs"),
+    # layouts with two targets on one point
+    (["layout", "smoke", "--set", "layout.train.radii=[0.5,0.5]"], 2,
+     "layout.train.radii: each value at most once (two rings would hold the same targets), "
+     "got [0.5] twice"),
+    (["layout", "arm_6dof", "--set", "layout.train.elevations_deg=[90]"], 2,
+     "layout.train.elevations_deg: 90.0 is the pole, where every azimuth gives the same point"),
+    # a comparison in a run's folder, and a --set that would replace compare's own settings
+    (["compare", "smoke", "--out", "{in}/lost_checkpoint"], 2,
+     "--out: {in}/lost_checkpoint is the run directory {in}/lost_checkpoint (it holds "
+     "config.yaml)"),
+    (["compare", "smoke", "--out", "{in}/lost_checkpoint/cmp"], 2,
+     "lies in the run directory"),
+    (["compare", "smoke", "--out", "{tmp}/cmp", "--set", "curriculum={{condition: baseline}}"], 2,
+     "--set curriculum.condition: compare sets it for each member; use --conditions"),
+    (["compare", "smoke", "--out", "{tmp}/cmp", "--set", "curriculum=5"], 2,
+     "--set curriculum.condition: compare sets it for each member"),
+    # rows that do not add up
+    (["report", "{in}/short_of_a_story"], 2,
+     "stories.csv: holds 1 story, but the run finished all 2 (it has agent.pt)"),
+    (["report", "{in}/lost_episodes"], 2,
+     "episodes.csv: holds 1 episodes of story 1, but stories.csv counts 2"),
+    (["report", "{in}/lost_story"], 2, "stories.csv: its stories are not 1 to 2 in order"),
+    # a folder that is not a run, and a file that is not a torch file
+    (["train", "smoke", "--out", "{in}/cut_short"], 2,
+     "exists and is not empty; it is not a run directory (no config.yaml)"),
+    (["evaluate", "{in}/junk.pt", "--out", "{tmp}/e.json"], 2,
+     "junk.pt: not an arm-reach agent: not a torch file (a zip archive), or a damaged one"),
 ]
 
 
@@ -294,8 +346,9 @@ def _group_alive(pgid: int) -> bool:
     return False
 
 
-def _interrupt(cmd, tmp_path, wait_for, timeout=120):
-    """Start `cmd`, wait until `wait_for()` holds, Ctrl-C its process group; its result, and
+def _interrupt(cmd, tmp_path, wait_for, timeout=120, sigterm=False):
+    """Start `cmd`, wait until `wait_for()` holds, Ctrl-C its process group (or, `sigterm`,
+    send SIGTERM to the command's own process alone, as `kill PID` does); its result, and
     whether any process of its group outlived it by more than a few seconds."""
     import signal
     import time
@@ -308,8 +361,15 @@ def _interrupt(cmd, tmp_path, wait_for, timeout=120):
     deadline = time.time() + timeout
     while time.time() < deadline and not wait_for() and proc.poll() is None:
         time.sleep(0.05)
-    os.killpg(proc.pid, signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    if sigterm:
+        os.kill(proc.pid, signal.SIGTERM)
+    else:
+        os.killpg(proc.pid, signal.SIGINT)
+    try:
+        _, err = proc.communicate(timeout=60)
+    except subprocess.TimeoutExpired:  # it did not stop: leave nothing of it running
+        os.killpg(proc.pid, signal.SIGKILL)
+        raise
     for _ in range(100):  # workers may take a moment to see the signal
         if not _group_alive(proc.pid):
             break
@@ -318,6 +378,16 @@ def _interrupt(cmd, tmp_path, wait_for, timeout=120):
     if lingering:
         os.killpg(proc.pid, signal.SIGKILL)
     return proc.returncode, err, lingering
+
+
+def test_a_value_that_yaml_aliases_make_huge_is_shown_cut_short(tmp_path, capsys):
+    ten = lambda x: "[" + ", ".join([x] * 10) + "]"  # noqa: E731
+    (tmp_path / "bomb.yaml").write_text(  # 10**5 ones from a few hundred bytes
+        f"seed: [&a {ten('1')}, &b {ten('*a')}, &c {ten('*b')}, &d {ten('*c')}, {ten('*d')}]\n")
+    assert main(["layout", str(tmp_path / "bomb.yaml")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("arm-reach layout: error: seed: expected int, got [[1, 1,"), err
+    assert len(err) < 400, len(err)
 
 
 @pytest.mark.parametrize("early", [True, False])
@@ -345,6 +415,29 @@ def test_ctrl_c_stops_a_local_compare(tmp_path):
                                        "-q"], tmp_path, lambda: any(out.glob("*/config.yaml")))
     assert code == 130 and not lingering, err  # its worker processes stop with it
     assert "Traceback" not in err and "the same compare command again resumes" in err
+
+
+def test_sigterm_stops_train_as_ctrl_c_does(tmp_path):
+    run = tmp_path / "run"
+    code, err, _ = _interrupt(["train", "smoke", "--out", str(run), "-q"], tmp_path,
+                              lambda: (run / "config.yaml").exists(), sigterm=True)
+    assert code == 143, err
+    assert "Traceback" not in err and "terminated (SIGTERM)" in err, err
+    assert f"arm-reach train --resume {run}" in err
+    assert main(["train", "--resume", str(run), "-q"]) == 0
+
+
+def test_sigterm_to_compare_alone_stops_its_workers(tmp_path):
+    """A scheduler (or `kill PID`) may signal the command's process only: the workers, which
+    would otherwise train on for hours, stop with it."""
+    out = tmp_path / "cmp"
+    long = ["--set", "story.reliable_successes=1000", "--set", "story.max_episodes=100000"]
+    code, err, lingering = _interrupt(["compare", "smoke", "--seeds", "2", "--out", str(out),
+                                       "-q", *long], tmp_path,
+                                      lambda: any(out.glob("*/config.yaml")), sigterm=True)
+    assert code == 143 and not lingering, err
+    assert "Traceback" not in err and "terminated (SIGTERM)" in err, err
+    assert "the same compare command again resumes" in err
 
 
 def test_evaluating_a_shipped_agent_writes_to_the_current_folder(tmp_path, monkeypatch, capsys):

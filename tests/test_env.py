@@ -1,3 +1,5 @@
+import re
+
 import numpy as np
 import pytest
 from conftest import ik_2dof, servo_to
@@ -212,7 +214,7 @@ def test_kinematic_joints_follow_the_action_exactly_and_have_no_dynamics():
 
 
 @pytest.mark.parametrize("value", [0, -0.05, float("nan"), float("inf"), None, "abc",
-                                   [0.02, 0.03]])
+                                   [0.02, 0.03], "0.02", np.array("0.02")])
 def test_a_target_size_that_no_target_can_have_is_refused_where_it_is_set(value):
     env = make_env("arm_2dof", seed=0)
     with pytest.raises(ValueError, match="target_size: a radius in metres, one finite number"):
@@ -221,7 +223,8 @@ def test_a_target_size_that_no_target_can_have_is_refused_where_it_is_set(value)
 
 
 @pytest.mark.parametrize("value", [[0.1, 0.05], [0.1, 0.05, 0.0, 0.0], [np.nan, 0, 0],
-                                   [np.inf, 0, 0], None, "abc", np.zeros((2, 3))])
+                                   [np.inf, 0, 0], None, "abc", np.zeros((2, 3)),
+                                   ["0.1", 0, 0], np.array(["0.1", "0", "0"])])
 def test_a_target_position_that_is_not_a_point_is_refused_where_it_is_set(value):
     env = make_env("arm_2dof", seed=0)
     with pytest.raises(ValueError, match=r"target_position: a point \(x, y, z\)"):
@@ -247,7 +250,6 @@ def test_an_action_of_the_wrong_shape_or_not_finite_is_refused(action):
 
 @pytest.mark.parametrize("kwargs,error,needle", [
     ({"arm": 5}, TypeError, "arm: an arm's name or the path"),
-    ({"arm": None}, TypeError, "arm: an arm's name or the path"),
     ({"seed": 1.5}, ValueError, "seed: None or an integer"),
     ({"seed": -1}, ValueError, "seed: None or an integer"),
     ({"seed": 2**32}, ValueError, "seed: None or an integer"),
@@ -256,6 +258,25 @@ def test_an_action_of_the_wrong_shape_or_not_finite_is_refused(action):
 def test_make_env_names_an_argument_it_cannot_use(kwargs, error, needle):
     with pytest.raises(error, match=needle):
         make_env(**{"arm": "arm_2dof", **kwargs})
+
+
+@pytest.mark.parametrize("kwargs,needle", [
+    ({"max_steps": 0}, "env.max_steps: must be >= 1, got 0"),
+    ({"joints": "bogus"}, "env.joints: allowed are 'servo' | 'kinematic', got 'bogus'"),
+    ({"action_deg": -5.0}, "env.action_deg: must be > 0 and <= 360, got -5.0"),
+    ({"action_deg": float("nan")}, "env.action_deg: must be a finite number, got nan"),
+])
+def test_a_config_made_in_code_is_checked_as_a_yaml_one_is(kwargs, needle):
+    from arm_reach.config import ConfigError
+    with pytest.raises(ConfigError, match=re.escape(needle)):
+        make_env("arm_2dof", config=EnvConfig(**kwargs))
+
+
+def test_the_arm_is_the_configs_unless_both_are_given_and_differ():
+    assert make_env(config=EnvConfig(arm="arm_6dof")).action_spec().shape == (6,)
+    assert make_env().action_spec().shape == (2,)
+    with pytest.raises(ValueError, match="arm: 'arm_2dof', but config.arm is 'arm_6dof'"):
+        make_env("arm_2dof", config=EnvConfig(arm="arm_6dof"))
 
 
 def test_make_env_takes_numpy_integer_seeds_and_paths():

@@ -9,7 +9,7 @@ os.environ.setdefault("MUJOCO_GL", "disable")  # physics needs no OpenGL; render
 
 import numpy as np
 
-from arm_reach.config import ConfigError, EnvConfig, LayoutConfig
+from arm_reach.config import ConfigError, EnvConfig, LayoutConfig, checked
 from arm_reach.env.layout import target_set
 from arm_reach.env.physics import ArmPhysics
 from arm_reach.env.task import (
@@ -46,11 +46,13 @@ def load_physics(arm: str | Path) -> ArmPhysics:
                          f"({' '.join(str(e).split())})") from None
 
 
-def make_env(arm: str | Path = "arm_2dof", seed: int | None = 0,
+def make_env(arm: str | Path | None = None, seed: int | None = 0,
              config: EnvConfig | None = None) -> ReachEnvironment:
-    """A dm_control environment for `arm`; set `env.task.target_position` / `target_size`,
-    then `reset()`. The episode is truncated after `config.max_steps` steps (discount 1)."""
-    if not isinstance(arm, str | os.PathLike):
+    """A dm_control environment for `arm` (default: `config.arm`, or "arm_2dof"); set
+    `env.task.target_position` / `target_size`, then `reset()`. The episode is truncated
+    after `config.max_steps` steps (discount 1). A config made in code is checked as a YAML
+    one is (`ConfigError` naming the env.* key)."""
+    if arm is not None and not isinstance(arm, str | os.PathLike):
         raise TypeError(f"arm: an arm's name or the path of an MJCF file; got {arm!r}")
     if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int | np.integer)
                              or not 0 <= seed < 2**32):
@@ -58,7 +60,17 @@ def make_env(arm: str | Path = "arm_2dof", seed: int | None = 0,
     if config is not None and not isinstance(config, EnvConfig):
         raise TypeError(f"config: an arm_reach.config.EnvConfig (e.g. load_config(...).env) or "
                         f"None; got a {type(config).__name__}")
-    config = config or EnvConfig(arm=str(arm))
+    if config is None:
+        arm = "arm_2dof" if arm is None else arm
+        config = EnvConfig(arm=str(arm))
+    else:
+        config = checked(config, "env.")
+        if arm is None:
+            arm = config.arm
+        elif str(arm) != config.arm:
+            raise ValueError(f"arm: {str(arm)!r}, but config.arm is {config.arm!r}; give the arm "
+                             "in one of them (make_env(config=EnvConfig(arm=...))), or the same "
+                             "in both")
     physics = load_physics(arm)
     physics.kinematic = config.joints == "kinematic"
     n_sub = round(CONTROL_TIMESTEP / physics.timestep())

@@ -36,6 +36,13 @@ def joint_features(q: np.ndarray) -> np.ndarray:
 MAX_START_DRAWS = 1000  # start poses drawn before a too-large target is refused
 
 
+def _has_text(value) -> bool:
+    """Whether a number or point was given as text ("0.02"), which numpy would read."""
+    return isinstance(value, (str, bytes)) or (
+        isinstance(value, (list, tuple)) and any(isinstance(v, (str, bytes)) for v in value)
+    ) or (isinstance(value, np.ndarray) and value.dtype.kind in "SU")
+
+
 def draw_start(physics: ArmPhysics, random: np.random.RandomState) -> bool:
     """Put the arm at rest at a uniform random pose outside the target that `physics` holds;
     False if all MAX_START_DRAWS draws started inside it."""
@@ -79,7 +86,7 @@ class ReachTask(base.Task):
     @target_position.setter
     def target_position(self, value) -> None:
         try:
-            v = np.array(value, dtype=float)
+            v = None if _has_text(value) else np.array(value, dtype=float)
         except (TypeError, ValueError):
             v = None
         if v is None or v.shape != (3,) or not np.isfinite(v).all():
@@ -95,7 +102,7 @@ class ReachTask(base.Task):
     @target_size.setter
     def target_size(self, value) -> None:
         try:
-            v = np.asarray(value, dtype=float)
+            v = None if _has_text(value) else np.asarray(value, dtype=float)
         except (TypeError, ValueError):
             v = None
         if v is None or v.ndim != 0 or not (np.isfinite(v) and v > 0):

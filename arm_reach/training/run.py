@@ -349,7 +349,9 @@ def run_member(learner: Learner, run_dir: Path, resume: bool = False,
             raise RunExistsError(f"{run_dir} exists and is a file; the run directory must be a "
                                  "new or empty folder")
         if run_dir.exists() and any(run_dir.iterdir()):
-            raise RunExistsError(f"{run_dir} exists and is not empty; use --resume to continue it")
+            hint = ("use --resume to continue it" if (run_dir / "config.yaml").is_file() else
+                    "it is not a run directory (no config.yaml): give a new or empty folder")
+            raise RunExistsError(f"{run_dir} exists and is not empty; {hint}")
         check_sizes(config)
         run_dir.mkdir(parents=True, exist_ok=True)
         atomic_write_text(run_dir / "config.yaml", dump_config(config))
