@@ -459,6 +459,7 @@ def _stop_code(e: KeyboardInterrupt) -> int:
 
 
 def _on_sigterm(signum, frame) -> None:
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)  # a second one must not cut the clean-up short
     raise Terminated
 
 

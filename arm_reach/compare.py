@@ -52,7 +52,10 @@ def members(config_source: str | Path, seeds: int, conditions: list[str],
         for key, flag in (("seed", "--first-seed and --seeds"),
                           ("curriculum.condition", "--conditions")):
             if _sets(parse_override(text), key):
-                raise ValueError(f"--set {key}: compare sets it for each member; use {flag}")
+                given = text.partition("=")[0].strip()
+                what = key if given == key else f"{given} (it sets {key})"
+                raise ValueError(f"--set {what}: compare sets {key} for each member; use "
+                                 f"{flag}")
     return [Member(f"{c}_seed{s}", load_config(config_source, [*overrides,
                                                                f"curriculum.condition={c}",
                                                                f"seed={s}"]))
@@ -73,16 +76,16 @@ def _sets(override: dict, key: str) -> bool:
 
 
 def check_not_in_a_run(out: Path) -> None:
-    """Refuse a comparison folder that is a run directory (a comparison's own folder holds no
-    config.yaml) or lies directly in one: its members and report would be written among that
-    run's own files."""
+    """Refuse a comparison folder that is, or lies directly in, a run directory (config.yaml
+    and a run's own files): its members and report would be written among that run's files."""
     parent = out.resolve().parent
-    for folder, inside in ((out, False), (parent, True)):
-        marks = ["config.yaml"] + (["stories.csv"] if inside else [])
-        if all((folder / m).is_file() for m in marks):
-            raise ValueError(f"--out: {out} {'lies in' if inside else 'is'} the run directory "
-                             f"{folder} (it holds {' and '.join(marks)}); a comparison's folder "
-                             "holds one folder per member: give another --out")
+    for folder, where in ((out, "is a run directory"),
+                          (parent, f"lies in the run directory {parent}")):
+        if (folder / "config.yaml").is_file() and any(
+                (folder / f).is_file() for f in ("stories.csv", "checkpoint.pt", "agent.pt")):
+            raise ValueError(f"--out: {out} {where} (it holds config.yaml and the run's files); "
+                             "a comparison's folder holds one folder per member: give another "
+                             "--out")
 
 
 def check_existing(todo: list[Member], out: Path) -> None:

@@ -339,7 +339,7 @@ def _convert(tp: Any, value: Any, key: str) -> Any:
             return float(value)
         except OverflowError:  # an integer beyond any float
             raise ConfigError(f"{key}: must be a finite number, got an integer of "
-                              f"{len(str(abs(value)))} digits") from None
+                              f"about {int(abs(value).bit_length() * math.log10(2)) + 1} digits") from None
     if tp is int and isinstance(value, float) and value.is_integer():
         return int(value)  # 1e6 written for a count
     if tp in (int, str, bool) and type(value) is tp:
@@ -390,11 +390,11 @@ def resolve_config_path(name: str | Path) -> Path:
     path = Path(name)
     if path.is_file():
         return path
-    if path.is_dir():
-        raise ConfigError(f"config {show(str(name))}: a folder, where a YAML file belongs")
     packaged = data_dir("configs") / f"{Path(name).stem}.yaml"
     if path.suffix in ("", ".yaml") and packaged.is_file() and len(path.parts) == 1:
-        return packaged
+        return packaged  # (a folder of that name here, a comparison's, does not hide it)
+    if path.is_dir():
+        raise ConfigError(f"config {show(str(name))}: a folder, where a YAML file belongs")
     names = sorted(p.stem for p in data_dir("configs").glob("*.yaml"))
     raise ConfigError(f"config {show(str(name))}: no such file; packaged configs are {names}")
 
@@ -466,7 +466,13 @@ def checked(config: Any, prefix: str = "") -> Any:
     """A config dataclass made in code (`EnvConfig(max_steps=0)`), checked as one read from
     YAML is: an equal one, or a `ConfigError` naming the key (`prefix`, e.g. "env.", leads
     it)."""
-    return _build(type(config), to_dict(config), prefix)
+    def plain(v: Any) -> Any:  # numpy scalars, as a config made in code may hold
+        if isinstance(v, dict):
+            return {k: plain(x) for k, x in v.items()}
+        if isinstance(v, list):
+            return [plain(x) for x in v]
+        return v.item() if hasattr(v, "item") and hasattr(v, "dtype") else v
+    return _build(type(config), plain(to_dict(config)), prefix)
 
 
 def to_dict(config: Any) -> dict:

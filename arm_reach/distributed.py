@@ -13,9 +13,11 @@ from __future__ import annotations
 import io
 import os
 import shutil
+import signal
 import socket
 import tarfile
 import tempfile
+import threading
 from collections.abc import Callable
 from pathlib import Path
 
@@ -90,7 +92,10 @@ def run_ray(todo: list, out: Path, address: str | None,
         raise ValueError(INSTALL_HINT) from None
     from arm_reach.config import to_dict
 
+    handler = signal.getsignal(signal.SIGTERM)
     ray.init(address=cluster_address(address), log_to_driver=False)
+    if threading.current_thread() is threading.main_thread():  # ray's own ends the process
+        signal.signal(signal.SIGTERM, handler)  # at once: the command's says how to resume
     try:
         task = ray.remote(num_cpus=1)(train_packed)
         refs = {}

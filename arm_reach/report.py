@@ -67,13 +67,14 @@ def load_runs(out: Path) -> dict[str, list[dict]]:
         m = _NAME.match(d.name)
         if not (m and (d / "stories.csv").is_file()):
             continue
+        # agent.pt is written last: seen before the CSVs are read, it means they are whole
+        done = (d / "agent.pt").is_file()
         stories = _table(d / "stories.csv", STORY_COLUMNS)
-        if not stories and not (d / "agent.pt").is_file():  # killed in its first story
+        if not stories and not done:  # (a finished run with none is refused below)
             continue
         runs[m["condition"]].append({
             "seed": int(m["seed"]), "dir": d, "stories": stories,
-            "episodes": _table(d / "episodes.csv", EPISODE_COLUMNS),
-            "done": (d / "agent.pt").is_file()})
+            "episodes": _table(d / "episodes.csv", EPISODE_COLUMNS), "done": done})
     if not runs:
         raise FileNotFoundError(f"{out}: no run directories (CONDITION_seedN/stories.csv)")
     return dict(runs)

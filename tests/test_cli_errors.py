@@ -172,9 +172,10 @@ CASES = [  # (argv, exit code, what the message must name)
     (["compare", "smoke", "--out", "{tmp}/cmp", "--set", "env.arm={in}/bad.xml"], 2,
      "env.arm: {in}/bad.xml: not a valid MJCF model"),
     (["compare", "smoke", "--out", "{tmp}/cmp", "--set", "seed=7"], 2,
-     "--set seed: compare sets it for each member; use --first-seed and --seeds"),
+     "--set seed: compare sets seed for each member; use --first-seed and --seeds"),
     (["compare", "smoke", "--out", "{tmp}/cmp", "--set", "curriculum.condition=baseline"], 2,
-     "--set curriculum.condition: compare sets it for each member; use --conditions"),
+     "--set curriculum.condition: compare sets curriculum.condition for each member; use "
+     "--conditions"),
     # a target so large that no episode could start outside it: refused before mkdir
     (["train", "smoke", "--out", "{tmp}/run", "--set", "curriculum.s_max=0.5"], 2,
      "curriculum.s_max: 0.5 m covers the whole workspace around the target at"),
@@ -267,7 +268,7 @@ CASES = [  # (argv, exit code, what the message must name)
      2, "agent.device: 'cuda:99999999999999999999' but this"),
     # values Python itself cannot hold or read, said as the others are
     (["layout", "smoke", "--set", "agent.actor_lr=1" + "0" * 400], 2,
-     "agent.actor_lr: must be a finite number, got an integer of 401 digits"),
+     "agent.actor_lr: must be a finite number, got an integer of about 401 digits"),
     (["layout", "smoke", "--set", "seed=" + "[" * 3000 + "]" * 3000], 2,
      "the value is not valid YAML (values nested too deeply)"),
     (["layout", "smoke", "--set", "seed=1" + "0" * 5000], 2,
@@ -281,14 +282,15 @@ CASES = [  # (argv, exit code, what the message must name)
      "layout.train.elevations_deg: 90.0 is the pole, where every azimuth gives the same point"),
     # a comparison in a run's folder, and a --set that would replace compare's own settings
     (["compare", "smoke", "--out", "{in}/lost_checkpoint"], 2,
-     "--out: {in}/lost_checkpoint is the run directory {in}/lost_checkpoint (it holds "
-     "config.yaml)"),
+     "--out: {in}/lost_checkpoint is a run directory (it holds config.yaml and the run's "
+     "files)"),
     (["compare", "smoke", "--out", "{in}/lost_checkpoint/cmp"], 2,
      "lies in the run directory"),
     (["compare", "smoke", "--out", "{tmp}/cmp", "--set", "curriculum={{condition: baseline}}"], 2,
-     "--set curriculum.condition: compare sets it for each member; use --conditions"),
+     "--set curriculum (it sets curriculum.condition): compare sets curriculum.condition for "
+     "each member; use --conditions"),
     (["compare", "smoke", "--out", "{tmp}/cmp", "--set", "curriculum=5"], 2,
-     "--set curriculum.condition: compare sets it for each member"),
+     "--set curriculum (it sets curriculum.condition)"),
     # rows that do not add up
     (["report", "{in}/short_of_a_story"], 2,
      "stories.csv: holds 1 story, but the run finished all 2 (it has agent.pt)"),
@@ -378,6 +380,25 @@ def _interrupt(cmd, tmp_path, wait_for, timeout=120, sigterm=False):
     if lingering:
         os.killpg(proc.pid, signal.SIGKILL)
     return proc.returncode, err, lingering
+
+
+def test_a_folder_named_as_a_packaged_config_does_not_hide_it(tmp_path, monkeypatch):
+    """`compare quick --out quick` run again, to resume, finds the packaged config."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "smoke").mkdir()
+    assert load_config("smoke") == load_config(data_dir("configs") / "smoke.yaml")
+
+
+def test_a_comparison_folder_may_hold_a_config_of_its_own(tmp_path):
+    from arm_reach.compare import check_not_in_a_run
+    (tmp_path / "exp").mkdir()
+    (tmp_path / "exp" / "config.yaml").write_text(dump_config(load_config("smoke")))
+    check_not_in_a_run(tmp_path / "exp")  # not a run: it holds no run's files
+    (tmp_path / "exp" / "stories.csv").write_text("story\n")
+    with pytest.raises(ValueError, match="is a run directory"):
+        check_not_in_a_run(tmp_path / "exp")
+    with pytest.raises(ValueError, match="lies in the run directory"):
+        check_not_in_a_run(tmp_path / "exp" / "cmp")
 
 
 def test_a_value_that_yaml_aliases_make_huge_is_shown_cut_short(tmp_path, capsys):

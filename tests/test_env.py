@@ -275,6 +275,9 @@ def test_a_config_made_in_code_is_checked_as_a_yaml_one_is(kwargs, needle):
 def test_the_arm_is_the_configs_unless_both_are_given_and_differ():
     assert make_env(config=EnvConfig(arm="arm_6dof")).action_spec().shape == (6,)
     assert make_env().action_spec().shape == (2,)
+    # a config that leaves the arm at its default takes the arm given
+    env = make_env("arm_6dof", config=EnvConfig(observe_size=True, max_steps=np.int64(50)))
+    assert env.action_spec().shape == (6,) and env.task.config.max_steps == 50
     with pytest.raises(ValueError, match="arm: 'arm_2dof', but config.arm is 'arm_6dof'"):
         make_env("arm_2dof", config=EnvConfig(arm="arm_6dof"))
 

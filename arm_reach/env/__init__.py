@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from pathlib import Path
 
@@ -67,6 +68,8 @@ def make_env(arm: str | Path | None = None, seed: int | None = 0,
         config = checked(config, "env.")
         if arm is None:
             arm = config.arm
+        elif config.arm == EnvConfig().arm:  # left at its default: the arm given is meant
+            config = dataclasses.replace(config, arm=str(arm))
         elif str(arm) != config.arm:
             raise ValueError(f"arm: {str(arm)!r}, but config.arm is {config.arm!r}; give the arm "
                              "in one of them (make_env(config=EnvConfig(arm=...))), or the same "

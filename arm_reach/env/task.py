@@ -38,9 +38,10 @@ MAX_START_DRAWS = 1000  # start poses drawn before a too-large target is refused
 
 def _has_text(value) -> bool:
     """Whether a number or point was given as text ("0.02"), which numpy would read."""
-    return isinstance(value, (str, bytes)) or (
-        isinstance(value, (list, tuple)) and any(isinstance(v, (str, bytes)) for v in value)
-    ) or (isinstance(value, np.ndarray) and value.dtype.kind in "SU")
+    try:
+        return np.asarray(value).dtype.kind in "SU"
+    except (TypeError, ValueError):  # not an array at all: the caller says so
+        return False
 
 
 def draw_start(physics: ArmPhysics, random: np.random.RandomState) -> bool:
