@@ -270,8 +270,13 @@ def test_missing_config_file_and_existing_run_are_refused(tmp_path, capsys):
     out = tmp_path / "run"
     out.mkdir()
     (out / "keep.txt").write_text("mine")
+    assert main(["train", "smoke", "--out", str(out)]) == 2  # a folder, but not a run's
+    err = capsys.readouterr().err
+    assert "it is not a run directory (no config.yaml)" in err and "--resume" not in err
+    assert (out / "keep.txt").read_text() == "mine"
+    (out / "config.yaml").write_text("seed: 0\n")  # a run's: the hint is to resume it
     assert main(["train", "smoke", "--out", str(out)]) == 2
-    assert "--resume" in capsys.readouterr().err and (out / "keep.txt").read_text() == "mine"
+    assert "use --resume to continue it" in capsys.readouterr().err
     assert main(["evaluate", str(tmp_path / "nothing")]) == 2
 
 
