@@ -338,8 +338,9 @@ def _convert(tp: Any, value: Any, key: str) -> Any:
         try:
             return float(value)
         except OverflowError:  # an integer beyond any float
-            raise ConfigError(f"{key}: must be a finite number, got an integer of "
-                              f"about {int(abs(value).bit_length() * math.log10(2)) + 1} digits") from None
+            digits = int(abs(value).bit_length() * math.log10(2)) + 1
+            raise ConfigError(f"{key}: must be a finite number, got an integer of about "
+                              f"{digits} digits") from None
     if tp is int and isinstance(value, float) and value.is_integer():
         return int(value)  # 1e6 written for a count
     if tp in (int, str, bool) and type(value) is tp:

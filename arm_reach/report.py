@@ -244,8 +244,8 @@ def _check_rows(run: dict, config) -> None:
     if run["done"] and len(numbers) != total:
         raise ValueError(f"{d}/stories.csv: holds {len(numbers)} "
                          f"stor{'y' if len(numbers) == 1 else 'ies'}, but the run finished "
-                         f"all {total} (it has agent.pt); rows were removed: the file is "
-                         "damaged")
+                         f"all {total} (it has agent.pt); rows were removed, or story.count "
+                         "in its config.yaml was edited: the run is damaged")
     # (episodes.csv is written before stories.csv: a kill between them leaves the next
     # story's episodes there, which a resume drops)
     counts = Counter(int(float(e["story"])) for e in run["episodes"])
