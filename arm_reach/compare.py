@@ -49,9 +49,10 @@ def members(config_source: str | Path, seeds: int, conditions: list[str],
     if first_seed < 0:
         raise ValueError(f"--first-seed: must be >= 0, got {first_seed}")
     for text in overrides:  # compare sets these per member: an override would be lost
+        override = parse_override(text)
         for key, flag in (("seed", "--first-seed and --seeds"),
                           ("curriculum.condition", "--conditions")):
-            if _sets(parse_override(text), key):
+            if _sets(override, key):
                 given = text.partition("=")[0].strip()
                 what = key if given == key else f"{given} (it sets {key})"
                 raise ValueError(f"--set {what}: compare sets {key} for each member; use "

@@ -467,23 +467,17 @@ def checked(config: Any, prefix: str = "") -> Any:
     """A config dataclass made in code (`EnvConfig(max_steps=0)`), checked as one read from
     YAML is: an equal one, or a `ConfigError` naming the key (`prefix`, e.g. "env.", leads
     it)."""
-    def plain(v: Any) -> Any:  # numpy scalars, as a config made in code may hold
-        if isinstance(v, dict):
-            return {k: plain(x) for k, x in v.items()}
-        if isinstance(v, list):
-            return [plain(x) for x in v]
-        return v.item() if hasattr(v, "item") and hasattr(v, "dtype") else v
-    return _build(type(config), plain(to_dict(config)), prefix)
+    return _build(type(config), to_dict(config), prefix)
 
 
 def to_dict(config: Any) -> dict:
-    """A plain, YAML-ready dict (tuples become lists)."""
+    """A plain, YAML-ready dict (tuples become lists, numpy scalars Python numbers)."""
     def plain(v: Any) -> Any:
-        if isinstance(v, tuple):
+        if isinstance(v, tuple | list):
             return [plain(x) for x in v]
         if isinstance(v, dict):
             return {k: plain(x) for k, x in v.items()}
-        return v
+        return v.item() if hasattr(v, "item") and hasattr(v, "dtype") else v
     return plain(dataclasses.asdict(config))
 
 

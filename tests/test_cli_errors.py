@@ -50,11 +50,19 @@ def case(tmp_path):
     # comparison folders whose one run is damaged in one way each
     header = "story,episodes,steps,cum_steps,solved,train_success,test_success,wall_s\n"
     episodes = "story,episode,target_size,success,phase\n1,1,0.04,1,learn\n"
-    for name, stories, eps, config in [
-            ("no_column", "story,steps\n1,10\n", episodes, None),
-            ("not_number", header + "1,1,10,10,1,abc,0.5,1.0\n", episodes, None),
-            ("no_episodes", header + "1,1,10,10,1,0.5,0.5,1.0\n", None, None),
-            ("bad_config", header + "1,1,10,10,1,0.5,0.5,1.0\n", episodes, "seed: [\n")]:
+    # and comparison folders whose rows do not add up: a finished run short of a story,
+    # episodes removed, a story removed from the middle
+    smoke = dump_config(load_config("smoke"))  # 2 stories
+    row = "1,1,10,10,1,0.5,0.5,1.0\n"
+    for name, stories, eps, config, done in [
+            ("no_column", "story,steps\n1,10\n", episodes, None, False),
+            ("not_number", header + "1,1,10,10,1,abc,0.5,1.0\n", episodes, None, False),
+            ("no_episodes", header + row, None, None, False),
+            ("bad_config", header + row, episodes, "seed: [\n", False),
+            ("short_of_a_story", header + row, episodes, smoke, True),
+            ("lost_episodes", header + "1,2,10,10,1,0.5,0.5,1.0\n", episodes, smoke, False),
+            ("lost_story", header + row + "3,1,10,20,1,0.5,0.5,1.0\n",
+             episodes + "3,1,0.04,1,learn\n", smoke, False)]:
         run = src / name / "baseline_seed0"
         run.mkdir(parents=True)
         (run / "stories.csv").write_text(stories)
@@ -62,6 +70,8 @@ def case(tmp_path):
             (run / "episodes.csv").write_text(eps)
         if config:
             (run / "config.yaml").write_text(config)
+        if done:
+            (run / "agent.pt").write_bytes(b"an agent")
     (src / "not_finite" / "baseline_seed0").mkdir(parents=True)
     (src / "not_finite" / "baseline_seed0" / "stories.csv").write_text(
         header + "1,1,nan,10,1,0.5,0.5,1.0\n")
@@ -79,21 +89,6 @@ def case(tmp_path):
     (odd / "config.yaml").write_text(dump_config(load_config("smoke")))
     (src / "dup.yaml").write_text("agent:\n  gamma: 0.9\n  gamma: 0.8\n")
     (src / "listkey.yaml").write_text("? [1, 2]\n: 3\n")
-    # comparison folders whose rows do not add up: a finished run short of a story, episodes
-    # removed, a story removed from the middle
-    smoke = dump_config(load_config("smoke"))  # 2 stories
-    for name, rows, eps, done in [
-            ("short_of_a_story", "1,1,10,10,1,0.5,0.5,1.0\n", episodes, True),
-            ("lost_episodes", "1,2,10,10,1,0.5,0.5,1.0\n", episodes, False),
-            ("lost_story", "1,1,10,10,1,0.5,0.5,1.0\n3,1,10,20,1,0.5,0.5,1.0\n",
-             episodes + "3,1,0.04,1,learn\n", False)]:
-        run = src / name / "baseline_seed0"
-        run.mkdir(parents=True)
-        (run / "stories.csv").write_text(header + rows)
-        (run / "episodes.csv").write_text(eps)
-        (run / "config.yaml").write_text(smoke)
-        if done:
-            (run / "agent.pt").write_bytes(b"an agent")
     (src / "junk.pt").write_text("not a torch file\n")
     (src / "d.yaml").mkdir()
     # agent files with the right format tag but a damaged or mismatched content
