@@ -42,7 +42,10 @@ def cmd_train(args: argparse.Namespace) -> int:
                              "drop CONFIG, --seed, --set and --out")
         run_dir = Path(args.resume)
         config = load_run_config(run_dir)
-        if not (run_dir / "agent.pt").is_file():  # a finished run is only read
+        if (run_dir / "agent.pt").is_file():  # a finished run is only read: its logs whole
+            from arm_reach.report import check_run
+            check_run(run_dir)
+        else:
             check_out(run_dir, "--resume", folder=True)
     else:
         overrides = list(args.set or [])
@@ -134,7 +137,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
     from arm_reach.io import check_out
     if args.out is not None:
-        check_out(args.out, "--out")
+        check_out(args.out, "--out", suffix=".json")  # the table is written as JSON
 
     from arm_reach.training.evaluate import evaluate_agent
     bars: list = []
@@ -167,8 +170,8 @@ def cmd_video(args: argparse.Namespace) -> int:
         raise ValueError("--curriculum needs --story K")
     if args.story is not None and args.story < 1:
         raise ValueError(f"--story: stories are numbered from 1, got {args.story}")
-    if args.targets is not None and not args.targets.strip():
-        raise ValueError("--targets: empty; allowed are train, test, all, or a number >= 1")
+    if args.targets is not None:
+        _check_targets(args.targets)
     for name in ("targets", "episodes"):
         if args.curriculum and getattr(args, name) is not None:
             raise ValueError(f"--{name}: not with --curriculum (it renders the episodes "
@@ -181,6 +184,8 @@ def cmd_video(args: argparse.Namespace) -> int:
         if not (Path(args.source) / "config.yaml").is_file():
             raise FileNotFoundError(f"{args.source}: not a run directory (no config.yaml); "
                                     "--curriculum renders a run's recorded episodes")
+        from arm_reach.training.recording import recording_path
+        recording_path(Path(args.source), args.story)  # said before OpenGL is asked for
     else:
         from arm_reach.resources import resolve_agent
         resolve_agent(args.source)  # a missing agent is said before OpenGL is asked for
@@ -196,6 +201,22 @@ def cmd_video(args: argparse.Namespace) -> int:
     print(f"{path}: {info['episodes']} episodes, {info['reached']} reached, "
           f"{info['frames']} frames")
     return 0
+
+
+def _check_targets(text: str) -> None:
+    """--targets' form, before OpenGL is asked for (a count's upper bound, the number of
+    targets, is checked against the agent's layout)."""
+    if not text.strip():
+        raise ValueError("--targets: empty; allowed are train, test, all, or a number >= 1")
+    if text in ("train", "test", "all"):
+        return
+    try:
+        n = int(text)
+    except ValueError:
+        raise ValueError(f"--targets: allowed are train, test, all or a count, got {text!r}"
+                         ) from None
+    if n < 1:
+        raise ValueError(f"--targets: a count must be >= 1, got {n}")
 
 
 def cmd_layout(args: argparse.Namespace) -> int:
@@ -273,11 +294,14 @@ def _comparison_dir(path: str) -> Path:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
-    from arm_reach.io import check_out
+    from arm_reach.io import check_out, is_run_dir
     from arm_reach.report import report
     out = check_out(_comparison_dir(args.comparison), "OUT_DIR", folder=True)  # results.md
     if args.figures is not None:
         check_out(args.figures, "--figures", folder=True)
+        if is_run_dir(Path(args.figures)):
+            raise ValueError(f"--figures: {args.figures} is a run directory; the figures would "
+                             "lie among its files: give another folder")
     print(f"report: {report(out, figures=args.figures)}")
     return 0
 
@@ -303,6 +327,9 @@ class _Parser(argparse.ArgumentParser):
     """argparse's errors on one line, like every other error of the tool (no usage block)."""
 
     def error(self, message: str):
+        if message.startswith("unrecognized arguments:") and re.search(r"[\]}]( |$)", message):
+            message += (" (the end of a --set value split at a space? quote it, as in --set "
+                        "'agent.hidden=[400, 400]')")
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}; see {self.prog} --help\n")
 
 

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from arm_reach.config import Config, ConfigError, load_config, parse_override
+from arm_reach.io import is_run_dir
 
 log = logging.getLogger(__name__)
 
@@ -82,8 +83,7 @@ def check_not_in_a_run(out: Path) -> None:
     parent = out.resolve().parent
     for folder, where in ((out, "is a run directory"),
                           (parent, f"lies in the run directory {parent}")):
-        if (folder / "config.yaml").is_file() and any(
-                (folder / f).is_file() for f in ("stories.csv", "checkpoint.pt", "agent.pt")):
+        if is_run_dir(folder):
             raise ValueError(f"--out: {out} {where} (it holds config.yaml and the run's files); "
                              "a comparison's folder holds one folder per member: give another "
                              "--out")
@@ -95,7 +95,7 @@ def check_existing(todo: list[Member], out: Path) -> None:
     one, and the report compares every run in the folder, so a changed command would
     otherwise report the old runs as the new, or set runs of two configs side by side."""
     from arm_reach.config import as_overrides, describe, member_differences
-    from arm_reach.report import run_name
+    from arm_reach.report import check_run, run_name
     from arm_reach.training.run import load_run_config
     if not todo or not out.is_dir():
         return
@@ -111,6 +111,8 @@ def check_existing(todo: list[Member], out: Path) -> None:
             if (d / name).exists() and not zipfile.is_zipfile(d / name):
                 raise ValueError(f"{d / name}: not a torch file (damaged, empty or a folder); "
                                  f"move {d} out of {out}, or give a new --out")
+        if m.status(out) == "done":  # skipped, then reported: its logs must be whole
+            check_run(d)
     for d in sorted(out.iterdir()):
         if run_name(d.name) and (d / "config.yaml").is_file():
             changed = member_differences(load_run_config(d), todo[0].config)
@@ -148,7 +150,7 @@ def stories_done(out: Path, names: list[str]) -> int:
     for n in names:
         path = out / n / "stories.csv"
         if path.is_file():
-            total += max(0, len(path.read_text().splitlines()) - 1)
+            total += max(0, len(path.read_bytes().splitlines()) - 1)  # (a count only)
     return total
 
 

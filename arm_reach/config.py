@@ -13,6 +13,7 @@ import collections.abc
 import dataclasses
 import json
 import math
+import os
 import re
 import reprlib
 import sys
@@ -106,7 +107,8 @@ def _f(default: Any, help: str, lo: float | None = None, hi: float | None = None
 
 @dataclass(frozen=True)
 class EnvConfig:
-    arm: str = _f("arm_2dof", "arm name in assets/ or a path to an MJCF file")
+    arm: str = _f("arm_2dof", "arm name in assets/ or a path to an MJCF file (a relative one "
+                  "is taken from the current folder, and kept as an absolute path)")
     max_steps: int = _f(800, "steps before an episode is truncated (time limit)", lo=1)
     success_reward: float = _f(10.0, "reward on reaching the target (terminal)", lo=-1e6,
                                hi=1e6)
@@ -121,6 +123,13 @@ class EnvConfig:
         "(the paper's simulator), on the same model")
     observe_size: bool = _f(False, "a variant: append the target radius over the reach to the "
                             "observation (the paper's eq. 3 has no size)")
+
+    def __post_init__(self) -> None:
+        # an MJCF path is kept absolute, so that a run's config.yaml works from any folder
+        arm = self.arm
+        if isinstance(arm, str) and arm.strip() and not os.path.isabs(arm) and (
+                Path(arm).suffix == ".xml" or len(Path(arm).parts) > 1):
+            object.__setattr__(self, "arm", os.path.abspath(arm))
 
 
 @dataclass(frozen=True)
@@ -432,11 +441,16 @@ def parse_override(text: str) -> dict:
     key, sep, raw = text.partition("=")
     if not sep or not key:
         raise ConfigError(f"--set {show(text)}: expected key.sub=value")
+    if not raw.strip():  # (an unset shell variable: --set story.count=$N)
+        raise ConfigError(f"--set {show(text)}: an empty value; write {key.strip()}=null for "
+                          "none")
     try:
-        value = read_yaml(raw) if raw.strip() else None
+        value = read_yaml(raw)
     except yaml.YAMLError as e:
+        hint = ("; a value with spaces must be quoted, as in --set 'agent.hidden=[400, 400]'"
+                if raw.lstrip()[:1] in "[{" else "")
         raise ConfigError(f"--set {show(text)}: the value is not valid YAML "
-                          f"({yaml_problem(e)})") from None
+                          f"({yaml_problem(e)}){hint}") from None
     out: dict = {}
     node = out
     parts = key.strip().split(".")
@@ -448,14 +462,15 @@ def parse_override(text: str) -> dict:
 
 def load_config(source: str | Path | dict | None = None, overrides: list[str] = ()) -> Config:
     """Build a checked `Config` from a YAML path / packaged name / dict, then `--set` overrides."""
-    if source is None:
+    sets = [parse_override(text) for text in overrides]  # first: a --set split by the shell
+    if source is None:                                   # would else be read as the config
         data: dict = {}
     elif isinstance(source, dict):
         data = dict(source)
     else:
         data = _load_yaml(resolve_config_path(source))
-    for text in overrides:
-        data = _merge(data, parse_override(text))
+    for override in sets:
+        data = _merge(data, override)
     return from_dict(data)
 
 

@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 
 from arm_reach.io import atomic_write_bytes, atomic_write_text, check_out, read_json
-from arm_reach.report import load_runs, median_run, run_name
+from arm_reach.report import check_runs, load_runs, median_run, run_name
 
 # keys that say how a run was computed, not what it learned (an agent written before
 # agent.update existed holds none)
@@ -21,6 +21,7 @@ def choose(comparison: Path, condition: str, member: str | None = None) -> tuple
     """(the run to ship, every finished run of the condition); the median run needs every run
     of the condition finished, so that all are taken at the same final story."""
     runs = load_runs(comparison)
+    check_runs(runs)  # damaged logs, or runs of two configs, as the report refuses them
     if condition not in runs:
         raise ValueError(f"--condition: allowed are {sorted(runs)} (the conditions in "
                          f"{comparison}), got {condition!r}")

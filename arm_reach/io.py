@@ -58,6 +58,14 @@ RUN_FILES = ("config.yaml", "episodes.csv", "stories.csv", "checkpoint.pt", "age
              "metrics.json")
 
 
+def is_run_dir(folder: Path) -> bool:
+    """Whether `folder` is a run directory: config.yaml and a run's own files beside it (a
+    comparison folder may hold a config.yaml of its own)."""
+    folder = Path(folder)
+    return (folder / "config.yaml").is_file() and any(
+        (folder / f).is_file() for f in ("stories.csv", "checkpoint.pt", "agent.pt"))
+
+
 def _run_of(path: Path) -> Path | None:
     """The run directory whose own file `path` is (one of RUN_FILES, or a story's checkpoint
     or recording), whether or not it exists yet; None for any other path."""
@@ -82,6 +90,12 @@ def check_out(path: Path | str, flag: str, folder: bool = False,
         raise ValueError(f"{flag}: {path} ends in '/', the name of a folder; give the path "
                          "of a file")
     path = Path(path)
+    if path.is_symlink() and not path.exists():
+        raise ValueError(f"{flag}: {path} is a link to {os.readlink(path)}, which does not "
+                         "exist; remove the link, or give another path")
+    if path.exists() and not path.is_file() and not path.is_dir():
+        raise ValueError(f"{flag}: {path} is not a regular file or folder (a device, FIFO or "
+                         "socket); writing would replace it: give another path")
     if not folder:
         if path.is_file() and any(path.resolve() == Path(r).resolve() for r in reads):
             raise ValueError(f"{flag}: {path} is the file this command reads; give another "
@@ -184,6 +198,11 @@ def read_json(path: Path | str) -> dict:
     error naming it."""
     import json
     path = Path(path)
+    if path.is_dir():
+        raise ValueError(f"{path}: a folder, where a JSON file belongs; the folder holding it "
+                         "is damaged")
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: missing; the folder that holds it is damaged")
     try:
         data = json.loads(path.read_text())
     except (json.JSONDecodeError, UnicodeDecodeError) as e:

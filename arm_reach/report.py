@@ -36,7 +36,7 @@ def _table(path: Path, columns: dict[str, str]) -> list[dict]:
     where numbers belong; each fault is one error naming the file (and the line)."""
     if not path.is_file():
         raise FileNotFoundError(f"{path}: missing, so the run folder is damaged; move the run "
-                                "out of the comparison folder, or rerun it")
+                                "aside, or rerun it")
     rows = read_csv(path)
     if rows:
         missing = [c for c in columns if c not in rows[0]]
@@ -55,6 +55,20 @@ def _table(path: Path, columns: dict[str, str]) -> list[dict]:
     return rows
 
 
+def _load_run(d: Path) -> dict:
+    # agent.pt is written last: seen before the CSVs are read, it means they are whole
+    done = (d / "agent.pt").is_file()
+    return {"dir": d, "stories": _table(d / "stories.csv", STORY_COLUMNS),
+            "episodes": _table(d / "episodes.csv", EPISODE_COLUMNS), "done": done}
+
+
+def check_run(d: Path) -> None:
+    """A run folder's logs, checked as the report checks them (`_table`, `_check_rows`): one
+    error naming the file if they are damaged, or fall short of a finished run's stories."""
+    from arm_reach.training.run import load_run_config
+    _check_rows(_load_run(Path(d)), load_run_config(d))
+
+
 def run_name(name: str) -> bool:
     """Whether a folder name is a comparison member's (CONDITION_seedN)."""
     return _NAME.match(name) is not None
@@ -67,14 +81,9 @@ def load_runs(out: Path) -> dict[str, list[dict]]:
         m = _NAME.match(d.name)
         if not (m and (d / "stories.csv").is_file()):
             continue
-        # agent.pt is written last: seen before the CSVs are read, it means they are whole
-        done = (d / "agent.pt").is_file()
-        stories = _table(d / "stories.csv", STORY_COLUMNS)
-        if not stories and not done:  # (a finished run with none is refused below)
-            continue
-        runs[m["condition"]].append({
-            "seed": int(m["seed"]), "dir": d, "stories": stories,
-            "episodes": _table(d / "episodes.csv", EPISODE_COLUMNS), "done": done})
+        run = _load_run(d)
+        if run["stories"] or run["done"]:  # (a finished run with none is refused below)
+            runs[m["condition"]].append({"seed": int(m["seed"]), **run})
     if not runs:
         raise FileNotFoundError(f"{out}: no run directories (CONDITION_seedN/stories.csv)")
     return dict(runs)
@@ -256,7 +265,7 @@ def _check_rows(run: dict, config) -> None:
                              "or the file was edited: the file is damaged")
 
 
-def _same_config(runs: dict) -> None:
+def check_runs(runs: dict) -> None:
     """Refuse runs that differ in more than their seed and condition: the report would set
     them side by side as one comparison; and runs whose rows do not add up (`_check_rows`)."""
     from arm_reach.config import ConfigError, member_differences
@@ -354,7 +363,7 @@ def report(out: Path, figures: Path | None = None, story_for_fig4: int = 1,
     figures = Path(figures) if figures else out
     runs = load_runs(out)
     rules = _rules(runs)  # reads every run's config: a damaged one stops the report here
-    _same_config(runs)
+    check_runs(runs)
     check_out(out / "results.md", "results.md")  # before any figure is replaced
     for name in FIGURES:
         check_out(figures / name, "--figures")

@@ -43,7 +43,7 @@ def resolve_arm(arm: str | Path) -> Path:
         return path
     candidate = data_dir("assets") / f"{arm}.xml"
     if not candidate.is_file():
-        raise ValueError(f"unknown arm {arm!r}: allowed are {asset_names()} "
+        raise ValueError(f"env.arm: unknown arm {arm!r}: allowed are {asset_names()} "
                          "or a path to an MJCF file")
     return candidate
 
@@ -54,6 +54,11 @@ def resolve_agent(source: str | Path) -> Path:
     if path.is_dir():
         path = path / "agent.pt"
         if not path.is_file():
+            runs = sorted(p.name for p in Path(source).iterdir() if (p / "agent.pt").is_file())
+            if runs and not (Path(source) / "config.yaml").is_file():
+                raise FileNotFoundError(f"{source}: a folder of runs (a comparison's?), not a "
+                                        "run directory; give one of its runs, e.g. "
+                                        f"{Path(source) / runs[0]}")
             raise FileNotFoundError(f"{source}: no agent.pt (is the run finished?)")
         return path
     if path.is_file():

@@ -14,7 +14,7 @@ from arm_reach.io import check_out
 from arm_reach.render import check_camera, render_traces, rollout
 from arm_reach.resources import resolve_agent
 from arm_reach.training.evaluate import open_agent
-from arm_reach.training.recording import load_traces
+from arm_reach.training.recording import load_traces, recording_path
 
 
 def pick_targets(train: np.ndarray, test: np.ndarray, which: str) -> list[tuple[str, np.ndarray]]:
@@ -85,11 +85,7 @@ def curriculum_video(run_dir: Path, story: int, out: Path | None, size: int = 48
     from arm_reach.training.run import load_run_config
     run_dir = Path(run_dir)
     config = load_run_config(run_dir)
-    path = run_dir / "recordings" / f"story_{story:04d}.npz"
-    if not path.is_file():
-        have = sorted(p.stem for p in (run_dir / "recordings").glob("story_*.npz"))
-        raise FileNotFoundError(f"{path}: no recording of story {story}; recorded: {have or 'none'}"
-                                " (config: recording.stories, recording.every)")
+    path = recording_path(run_dir, story)
     out = check_out(out or Path("videos") / f"{default_name(run_dir / 'agent.pt')}_story{story}"
                     ".mp4", "--out", suffix=".mp4")
     traces = load_traces(path)

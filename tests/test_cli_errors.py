@@ -91,6 +91,18 @@ def case(tmp_path):
     (src / "listkey.yaml").write_text("? [1, 2]\n: 3\n")
     (src / "junk.pt").write_text("not a torch file\n")
     (src / "d.yaml").mkdir()
+    os.mkfifo(src / "fifo.json")
+    (src / "dangling").symlink_to(tmp_path / "nowhere")
+    (src / "min.xml").write_text('<mujoco><worldbody><body name="a"><geom size="0.1"/></body>'
+                                 "</worldbody></mujoco>")
+    # a comparison whose one finished run has lost its rows
+    emptied = src / "finished_empty" / "baseline_seed0"
+    emptied.mkdir(parents=True)
+    (emptied / "config.yaml").write_text(dump_config(load_config(
+        "smoke", ["curriculum.condition=baseline"])))
+    (emptied / "agent.pt").write_bytes((AGENTS / "arm_2dof_baseline.pt").read_bytes())
+    (emptied / "stories.csv").write_text(header)
+    (emptied / "episodes.csv").write_text(episodes.splitlines()[0] + "\n")
     # agent files with the right format tag but a damaged or mismatched content
     import torch
     agent = torch.load(AGENTS / "arm_2dof_simplification.pt", weights_only=False)
@@ -297,6 +309,51 @@ CASES = [  # (argv, exit code, what the message must name)
      "exists and is not empty; it is not a run directory (no config.yaml)"),
     (["evaluate", "{in}/junk.pt", "--out", "{tmp}/e.json"], 2,
      "junk.pt: not an arm-reach agent: not a torch file (a zip archive), or a damaged one"),
+    # a --set value split by the shell at its space, or left empty by an unset variable
+    (["train", "--set", "agent.hidden=[400,", "400]", "--out", "{tmp}/run"], 2,
+     "the value is not valid YAML (line 1, column 6: expected the node content, but found "
+     "'<stream end>'); a value with spaces must be quoted, as in --set 'agent.hidden=[400, "
+     "400]'"),
+    (["train", "smoke", "--set", "agent.hidden=[16,", "16]", "--out", "{tmp}/run"], 2,
+     "unrecognized arguments: 16] (the end of a --set value split at a space? quote it"),
+    (["train", "smoke", "--out", "{tmp}/run", "--set", "story.count="], 2,
+     "--set 'story.count=': an empty value; write story.count=null for none"),
+    # outputs that writing would replace or misname
+    (["evaluate", "arm_2dof_simplification", "--out", "{tmp}/e.pt"], 2,
+     "--out: the file's name must end in .json, got 'e.pt'"),
+    (["evaluate", "arm_2dof_simplification", "--out", "{in}/fifo.json"], 2,
+     "fifo.json is not a regular file or folder (a device, FIFO or socket)"),
+    (["train", "smoke", "--out", "{in}/dangling"], 2,
+     "--out: {in}/dangling is a link to {tmp}/nowhere, which does not exist"),
+    (["report", "{in}/finished_empty", "--figures", "{in}/lost_checkpoint"], 2,
+     "--figures: {in}/lost_checkpoint is a run directory"),
+    # video input said as input even where OpenGL is missing (the tests run without it)
+    (["video", "arm_2dof_simplification", "--targets", "abc", "--out", "{tmp}/v.mp4"], 2,
+     "--targets: allowed are train, test, all or a count, got 'abc'"),
+    (["video", "arm_2dof_simplification", "--targets", "0", "--out", "{tmp}/v.mp4"], 2,
+     "--targets: a count must be >= 1, got 0"),
+    (["video", "{in}/lost_checkpoint", "--curriculum", "--story", "5", "--out", "{tmp}/v.mp4"],
+     2, "no recording of story 5; recorded: ['story_0001']"),
+    # arms: the key and the file named
+    (["train", "smoke", "--out", "{tmp}/run", "--set", "env.arm={in}/min.xml"], 2,
+     "env.arm: {in}/min.xml: the MJCF model lacks the body 'target_body'"),
+    (["train", "smoke", "--out", "{tmp}/run", "--set", "env.arm=ARM_2DOF"], 2,
+     "env.arm: unknown arm 'ARM_2DOF': allowed are"),
+    # paths that are not a run, said as what they are
+    (["train", "--resume", "{in}/lost_checkpoint/config.yaml"], 2,
+     "config.yaml: a file, not a run directory; give the folder that holds it"),
+    (["train", "--resume", "{tmp}/no_such_run"], 2,
+     "no_such_run: no such folder; give a run directory"),
+    (["evaluate", "{in}/finished_empty"], 2, "finished_empty: a folder of runs (a "
+     "comparison's?), not a run directory; give one of its runs, e.g. "
+     "{in}/finished_empty/baseline_seed0"),
+    # a finished run whose rows were lost: refused before any work, by every command
+    (["compare", "smoke", "--seeds", "2", "--conditions", "baseline", "--out",
+      "{in}/finished_empty"], 2, "stories.csv: holds 0 stories, but the run finished all 2"),
+    (["export", "{in}/finished_empty", "--condition", "baseline", "--out", "{tmp}/a.pt"], 2,
+     "stories.csv: holds 0 stories, but the run finished all 2"),
+    (["train", "--resume", "{in}/finished_empty/baseline_seed0"], 2,
+     "stories.csv: holds 0 stories, but the run finished all 2"),
 ]
 
 

@@ -176,6 +176,12 @@ def test_a_folder_where_the_checkpoint_belongs_is_refused_before_any_story(stopp
     (lambda r: (r / "agent.pt").write_bytes(b""), ["agent.pt: not an arm-reach agent"]),
     (lambda r: (r / "metrics.json").write_text('{"a":'), ["metrics.json: not valid JSON"]),
     (lambda r: (r / "metrics.json").write_text("[1, 2]"), ["metrics.json: holds a list"]),
+    (lambda r: (r / "metrics.json").unlink(), ["metrics.json: missing; the folder that holds "
+                                               "it is damaged"]),
+    (lambda r: (r / "stories.csv").write_text(""), ["stories.csv: holds 0 stories, but the "
+                                                    "run finished all 2"]),
+    (lambda r: [(r / f).unlink() for f in ("stories.csv", "episodes.csv")],
+     ["stories.csv: missing, so the run folder is damaged"]),
 ])
 def test_resuming_a_finished_run_checks_what_it_reports(finished, capsys, damage, needles):
     damage(finished)
@@ -191,7 +197,7 @@ def test_output_paths_that_would_overwrite_inputs_are_refused(finished, tmp_path
     loose = shutil.copy(agent, tmp_path / "loose.pt")
     for source, out, needle in [(finished, agent, "is a file of the run directory"),
                                 (finished, finished / "stories.csv", "a file of the run"),
-                                (loose, loose, "is the file this command reads")]:
+                                (loose, loose, "must end in .json")]:  # (so never the input)
         code, err = run_cli(capsys, "evaluate", source, "--out", out)
         assert code == 2
         one_line(err, needle)
@@ -376,3 +382,10 @@ def test_a_story_checkpoint_can_be_evaluated_again_but_not_written_over(stopped,
         assert code == 2  # refused: one would make the unfinished run look finished
         one_line(err, f"is a file of the run directory {stopped.resolve()};")
     assert not (stopped / "agent.pt").exists()
+
+
+def test_an_empty_recording_is_named_as_one(tmp_path):
+    from arm_reach.training.recording import load_traces
+    (tmp_path / "story_0001.npz").write_bytes(b"")
+    with pytest.raises(ValueError, match="story_0001.npz: not a readable recording"):
+        load_traces(tmp_path / "story_0001.npz")

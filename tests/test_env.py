@@ -161,6 +161,21 @@ def test_make_env_takes_an_mjcf_path(tmp_path):
     assert env.reset().observation["observation"].shape == (7,)
 
 
+def test_a_relative_mjcf_path_is_kept_absolute_so_a_run_works_from_any_folder(tmp_path,
+                                                                              monkeypatch):
+    from arm_reach.config import load_config
+    from arm_reach.resources import resolve_arm
+    (tmp_path / "my_arm.xml").write_text(resolve_arm("arm_2dof").read_text())
+    monkeypatch.chdir(tmp_path)
+    config = load_config("smoke", ["env.arm=my_arm.xml"])
+    assert config.env.arm == str(tmp_path / "my_arm.xml")
+    assert load_config("smoke", ["env.arm=arm_6dof"]).env.arm == "arm_6dof"  # names stay
+    env = make_env("my_arm.xml", config=config.env)  # the same arm, given both ways
+    monkeypatch.chdir("/")
+    assert env.reset().observation["observation"].shape == (7,)
+    assert make_env(config=config.env).action_spec().shape == (2,)
+
+
 def test_unknown_arm_names_the_choices():
     with pytest.raises(ValueError, match="arm_2dof"):
         arm_reach.make_env("no_such_arm")

@@ -37,7 +37,7 @@ def load_physics(arm: str | Path) -> ArmPhysics:
         return ArmPhysics.from_xml_string(xml, assets=assets)
     path = resolve_arm(arm)
     try:
-        return ArmPhysics.from_xml_path(str(path))
+        physics = ArmPhysics.from_xml_path(str(path))
     except ValueError as e:  # MuJoCo's parse and compile errors, over several lines
         if "Could not allocate memory" in str(e):  # a valid model, but no memory left for it
             raise MemoryError(f"MuJoCo could not allocate memory for the model {path}; a "
@@ -45,6 +45,11 @@ def load_physics(arm: str | Path) -> ArmPhysics:
                               "(layout.train, layout.test)") from None
         raise ValueError(f"env.arm: {path}: not a valid MJCF model "
                          f"({' '.join(str(e).split())})") from None
+    try:  # the asset conventions (docs/ASSETS.md), said here with the file that breaks them
+        physics._ids, physics.reach  # noqa: B018 (cached properties, computed here once)
+    except ValueError as e:
+        raise ValueError(f"env.arm: {path}: {e}") from None
+    return physics
 
 
 def make_env(arm: str | Path | None = None, seed: int | None = 0,
@@ -70,7 +75,7 @@ def make_env(arm: str | Path | None = None, seed: int | None = 0,
             arm = config.arm
         elif config.arm == EnvConfig().arm:  # left at its default: the arm given is meant
             config = dataclasses.replace(config, arm=str(arm))
-        elif str(arm) != config.arm:
+        elif EnvConfig(arm=str(arm)).arm != config.arm:  # (a relative path made absolute)
             raise ValueError(f"arm: {str(arm)!r}, but config.arm is {config.arm!r}; give the arm "
                              "in one of them (make_env(config=EnvConfig(arm=...))), or the same "
                              "in both")

@@ -46,8 +46,18 @@ def load_traces(path: Path) -> list[EpisodeTrace]:
                                  target_size=float(z[f"{i}/target_size"]),
                                  success=bool(z[f"{i}/success"]), caption=str(z[f"{i}/caption"]))
                     for i in range(int(z["n"]))]
-    except (OSError, ValueError, KeyError, zipfile.BadZipFile) as e:
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as e:
         raise ValueError(f"{path}: not a readable recording ({type(e).__name__}: {e}); it is "
                          "written by train for the stories in recording.stories") from None
 
 
+
+
+def recording_path(run_dir: Path, story: int) -> Path:
+    """RUN_DIR/recordings/story_NNNN.npz, or an error that lists the stories recorded."""
+    path = Path(run_dir) / "recordings" / f"story_{story:04d}.npz"
+    if not path.is_file():
+        have = sorted(p.stem for p in (Path(run_dir) / "recordings").glob("story_*.npz"))
+        raise FileNotFoundError(f"{path}: no recording of story {story}; recorded: "
+                                f"{have or 'none'} (config: recording.stories, recording.every)")
+    return path

@@ -239,10 +239,25 @@ def _check_trained_with(run_dir: Path, state: dict, config: Config) -> None:
                           "as it was")
 
 
+def _not_a_run(d: Path) -> str:
+    """Why `d` is not a run directory, for the error that says so."""
+    if not d.exists():
+        return "no such folder; give a run directory (the --out of `arm-reach train`)"
+    if not d.is_dir():
+        return ("a file, not a run directory; give the folder that holds it"
+                if d.name in ("config.yaml", "agent.pt", "checkpoint.pt") else
+                "a file, not a run directory")
+    members = sorted(p.name for p in d.iterdir() if (p / "config.yaml").is_file())
+    if members:
+        return (f"a folder of runs (a comparison's?), not a run directory (no config.yaml); "
+                f"give one of its runs, e.g. {d / members[0]}")
+    return "not a run directory (no config.yaml)"
+
+
 def load_run_config(run_dir: Path) -> Config:
     path = Path(run_dir) / "config.yaml"
     if not path.is_file():
-        raise FileNotFoundError(f"{run_dir}: not a run directory (no config.yaml)")
+        raise FileNotFoundError(f"{run_dir}: {_not_a_run(Path(run_dir))}")
     try:
         data = read_yaml(path.read_text())
     except yaml.YAMLError as e:
