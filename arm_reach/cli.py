@@ -427,7 +427,8 @@ def build_parser() -> argparse.ArgumentParser:
                    "(default 8; not with --curriculum)")
     v.add_argument("--episodes", type=int, help="episodes per target (default 1; not with "
                    "--curriculum)")
-    v.add_argument("--size", type=int, default=480, help="frame size in pixels, a multiple of 16")
+    v.add_argument("--size", type=int, default=480,
+                   help="frame size in pixels, a multiple of 16, at most 4096")
     v.add_argument("--camera", default="top", help="camera name in the MJCF (default top)")
     v.add_argument("--curriculum", action="store_true", help="render recorded training episodes")
     v.add_argument("--story", type=int, help="with --curriculum: the story (numbered from 1)")

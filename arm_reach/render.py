@@ -69,10 +69,15 @@ def probe_gl() -> None:
                           ) from None
 
 
+MAX_SIZE = 4096
+
+
 def check_size(size: int) -> None:
     """A frame size the video codec takes (a multiple of its 16-pixel blocks), or one error."""
     if size % 16 or size < 16:
         raise ValueError(f"--size: must be a positive multiple of 16, got {size}")
+    if size > MAX_SIZE:  # past it, OpenGL's framebuffers and the frames' memory run out
+        raise ValueError(f"--size: at most {MAX_SIZE} pixels, got {size}")
 
 
 def make_renderer(model, size: int):

@@ -142,6 +142,8 @@ CASES = [  # (argv, exit code, what the message must name)
     (["video", "arm_2dof_simplification", "--story", "1", "--out", "{tmp}/v.mp4"], 2, "--story"),
     (["video", "arm_2dof_simplification", "--size", "100", "--out", "{tmp}/v.mp4"], 2,
      "--size: must be a positive multiple of 16, got 100"),  # before any rollout
+    (["video", "arm_2dof_simplification", "--size", "1048576", "--out", "{tmp}/v.mp4"], 2,
+     "--size: at most 4096 pixels, got 1048576"),
     (["video", "{in}/lost_checkpoint", "--curriculum", "--story", "1", "--targets", "3"], 2,
      "--targets: not with --curriculum"),
     (["layout", "smoke", "--set", "layout.train.azimuths=0"], 2, "layout.train.azimuths"),
