@@ -44,7 +44,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         config = load_run_config(run_dir)
         if (run_dir / "agent.pt").is_file():  # a finished run is only read: its logs whole
             from arm_reach.report import check_run
-            check_run(run_dir)
+            check_run(run_dir, config)
         else:
             check_out(run_dir, "--resume", folder=True)
     else:
@@ -171,7 +171,8 @@ def cmd_video(args: argparse.Namespace) -> int:
     if args.story is not None and args.story < 1:
         raise ValueError(f"--story: stories are numbered from 1, got {args.story}")
     if args.targets is not None:
-        _check_targets(args.targets)
+        from arm_reach.video import parse_targets  # (imports no MuJoCo: before probe_gl)
+        parse_targets(args.targets)
     for name in ("targets", "episodes"):
         if args.curriculum and getattr(args, name) is not None:
             raise ValueError(f"--{name}: not with --curriculum (it renders the episodes "
@@ -201,22 +202,6 @@ def cmd_video(args: argparse.Namespace) -> int:
     print(f"{path}: {info['episodes']} episodes, {info['reached']} reached, "
           f"{info['frames']} frames")
     return 0
-
-
-def _check_targets(text: str) -> None:
-    """--targets' form, before OpenGL is asked for (a count's upper bound, the number of
-    targets, is checked against the agent's layout)."""
-    if not text.strip():
-        raise ValueError("--targets: empty; allowed are train, test, all, or a number >= 1")
-    if text in ("train", "test", "all"):
-        return
-    try:
-        n = int(text)
-    except ValueError:
-        raise ValueError(f"--targets: allowed are train, test, all or a count, got {text!r}"
-                         ) from None
-    if n < 1:
-        raise ValueError(f"--targets: a count must be >= 1, got {n}")
 
 
 def cmd_layout(args: argparse.Namespace) -> int:
@@ -327,9 +312,6 @@ class _Parser(argparse.ArgumentParser):
     """argparse's errors on one line, like every other error of the tool (no usage block)."""
 
     def error(self, message: str):
-        if message.startswith("unrecognized arguments:") and re.search(r"[\]}]( |$)", message):
-            message += (" (the end of a --set value split at a space? quote it, as in --set "
-                        "'agent.hidden=[400, 400]')")
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}; see {self.prog} --help\n")
 
 
@@ -512,7 +494,14 @@ def main(argv: list[str] | None = None) -> int:
         args, extra = parser.parse_known_args(argv)
         if extra:  # said by the command's own parser, so that the message names the command
             sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
-            sub.choices[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
+            command = sub.choices[args.command]
+            message = f"unrecognized arguments: {' '.join(extra)}"
+            if "--set" in command._option_string_actions and any(
+                    not w.startswith("-") and "=" not in w and w.endswith(("]", "}"))
+                    for w in extra):
+                message += (" (the end of a --set value split at a space? quote it, as in "
+                            "--set 'agent.hidden=[400, 400]')")
+            command.error(message)
     except SystemExit as e:  # --help, or a command line argparse refused (said already)
         return e.code if isinstance(e.code, int) else EXIT_BAD_INPUT
     for name, flag in _PATHS.items():

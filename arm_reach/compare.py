@@ -150,7 +150,8 @@ def stories_done(out: Path, names: list[str]) -> int:
     for n in names:
         path = out / n / "stories.csv"
         if path.is_file():
-            total += max(0, len(path.read_bytes().splitlines()) - 1)  # (a count only)
+            # lines counted as bytes: a damaged file is refused where it is read, not here
+            total += max(0, len(path.read_bytes().splitlines()) - 1)
     return total
 
 

@@ -13,7 +13,6 @@ import collections.abc
 import dataclasses
 import json
 import math
-import os
 import re
 import reprlib
 import sys
@@ -25,7 +24,7 @@ from typing import Any, Literal
 
 import yaml
 
-from arm_reach.resources import data_dir
+from arm_reach.resources import arm_key, data_dir
 
 
 class ConfigError(ValueError):
@@ -125,11 +124,8 @@ class EnvConfig:
                             "observation (the paper's eq. 3 has no size)")
 
     def __post_init__(self) -> None:
-        # an MJCF path is kept absolute, so that a run's config.yaml works from any folder
-        arm = self.arm
-        if isinstance(arm, str) and arm.strip() and not os.path.isabs(arm) and (
-                Path(arm).suffix == ".xml" or len(Path(arm).parts) > 1):
-            object.__setattr__(self, "arm", os.path.abspath(arm))
+        if isinstance(self.arm, str):  # (an MJCF path kept absolute: `resources.arm_key`)
+            object.__setattr__(self, "arm", arm_key(self.arm))
 
 
 @dataclass(frozen=True)
@@ -442,13 +438,13 @@ def parse_override(text: str) -> dict:
     if not sep or not key:
         raise ConfigError(f"--set {show(text)}: expected key.sub=value")
     if not raw.strip():  # (an unset shell variable: --set story.count=$N)
-        raise ConfigError(f"--set {show(text)}: an empty value; write {key.strip()}=null for "
-                          "none")
+        raise ConfigError(f"--set {show(text)}: an empty value; give a value (null for none, "
+                          "where the key allows it)")
     try:
         value = read_yaml(raw)
-    except yaml.YAMLError as e:
+    except yaml.YAMLError as e:  # (a value the shell split at a space holds no space)
         hint = ("; a value with spaces must be quoted, as in --set 'agent.hidden=[400, 400]'"
-                if raw.lstrip()[:1] in "[{" else "")
+                if raw.lstrip()[:1] in "[{" and " " not in raw.strip() else "")
         raise ConfigError(f"--set {show(text)}: the value is not valid YAML "
                           f"({yaml_problem(e)}){hint}") from None
     out: dict = {}

@@ -66,6 +66,11 @@ def is_run_dir(folder: Path) -> bool:
         (folder / f).is_file() for f in ("stories.csv", "checkpoint.pt", "agent.pt"))
 
 
+def runs_in(folder: Path) -> list[Path]:
+    """The run directories directly in `folder` (a comparison's members), by name."""
+    return sorted(p for p in Path(folder).iterdir() if (p / "config.yaml").is_file())
+
+
 def _run_of(path: Path) -> Path | None:
     """The run directory whose own file `path` is (one of RUN_FILES, or a story's checkpoint
     or recording), whether or not it exists yet; None for any other path."""
@@ -198,11 +203,10 @@ def read_json(path: Path | str) -> dict:
     error naming it."""
     import json
     path = Path(path)
-    if path.is_dir():
-        raise ValueError(f"{path}: a folder, where a JSON file belongs; the folder holding it "
-                         "is damaged")
+    if path.exists() and not path.is_file():
+        raise ValueError(f"{path}: not a file (a folder?), where a JSON file belongs")
     if not path.is_file():
-        raise FileNotFoundError(f"{path}: missing; the folder that holds it is damaged")
+        raise FileNotFoundError(f"{path}: missing")
     try:
         data = json.loads(path.read_text())
     except (json.JSONDecodeError, UnicodeDecodeError) as e:

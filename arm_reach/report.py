@@ -56,17 +56,20 @@ def _table(path: Path, columns: dict[str, str]) -> list[dict]:
 
 
 def _load_run(d: Path) -> dict:
+    """A run's logs, checked (`_table`); a run inside its first story has no episodes yet."""
     # agent.pt is written last: seen before the CSVs are read, it means they are whole
     done = (d / "agent.pt").is_file()
-    return {"dir": d, "stories": _table(d / "stories.csv", STORY_COLUMNS),
-            "episodes": _table(d / "episodes.csv", EPISODE_COLUMNS), "done": done}
+    stories = _table(d / "stories.csv", STORY_COLUMNS)
+    episodes = _table(d / "episodes.csv", EPISODE_COLUMNS) if stories or done else []
+    return {"dir": d, "stories": stories, "episodes": episodes, "done": done}
 
 
-def check_run(d: Path) -> None:
+def check_run(d: Path, config=None) -> None:
     """A run folder's logs, checked as the report checks them (`_table`, `_check_rows`): one
-    error naming the file if they are damaged, or fall short of a finished run's stories."""
+    error naming the file if they are damaged, or fall short of a finished run's stories.
+    `config` is the run's, if already read."""
     from arm_reach.training.run import load_run_config
-    _check_rows(_load_run(Path(d)), load_run_config(d))
+    _check_rows(_load_run(Path(d)), config or load_run_config(d))
 
 
 def run_name(name: str) -> bool:

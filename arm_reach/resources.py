@@ -28,6 +28,16 @@ def asset_names() -> list[str]:
     return sorted([p.stem for p in data_dir("assets").glob("*.xml")] + list(BUILDERS))
 
 
+def arm_key(arm: str) -> str:
+    """env.arm as a config keeps it: an MJCF file (a name ending in .xml, or a file that exists)
+    as an absolute path, so that a run's config.yaml works from any folder; an arm's name as
+    it is."""
+    path = Path(arm)
+    if arm.strip() and not path.is_absolute() and (path.suffix == ".xml" or path.is_file()):
+        return os.path.abspath(arm)
+    return arm
+
+
 def resolve_arm(arm: str | Path) -> Path:
     """An arm name ("arm_2dof") or a path to an MJCF file -> the MJCF path."""
     if not str(arm).strip():
@@ -54,11 +64,11 @@ def resolve_agent(source: str | Path) -> Path:
     if path.is_dir():
         path = path / "agent.pt"
         if not path.is_file():
-            runs = sorted(p.name for p in Path(source).iterdir() if (p / "agent.pt").is_file())
+            from arm_reach.io import runs_in
+            runs = runs_in(Path(source))
             if runs and not (Path(source) / "config.yaml").is_file():
                 raise FileNotFoundError(f"{source}: a folder of runs (a comparison's?), not a "
-                                        "run directory; give one of its runs, e.g. "
-                                        f"{Path(source) / runs[0]}")
+                                        f"run directory; give one of its runs, e.g. {runs[0]}")
             raise FileNotFoundError(f"{source}: no agent.pt (is the run finished?)")
         return path
     if path.is_file():

@@ -9,29 +9,45 @@ import numpy as np
 
 from arm_reach.agents.ddpg import check_fits
 from arm_reach.compare import CONDITIONS
-from arm_reach.env import CONTROL_TIMESTEP, load_physics, make_env, target_layout
 from arm_reach.io import check_out
 from arm_reach.render import check_camera, render_traces, rollout
 from arm_reach.resources import resolve_agent
-from arm_reach.training.evaluate import open_agent
 from arm_reach.training.recording import load_traces, recording_path
 
+# (MuJoCo and dm_control are imported where a video is made, not here: `arm-reach video`
+# checks its arguments with `parse_targets` before it asks for OpenGL)
 
-def pick_targets(train: np.ndarray, test: np.ndarray, which: str) -> list[tuple[str, np.ndarray]]:
-    """'train', 'test', 'all', or N: N targets spread evenly over train + test."""
-    named = [("train", t) for t in train] + [("test", t) for t in test]
-    if which == "train":
-        return named[:len(train)]
-    if which == "test":
-        return named[len(train):]
-    if which == "all":
-        return named
+TARGET_SETS = ("train", "test", "all")
+
+
+def parse_targets(which: str) -> str | int:
+    """--targets: 'train', 'test', 'all', or a count >= 1 (its upper bound, the number of
+    targets, is checked with the agent's layout, by `pick_targets`)."""
+    if not which.strip():
+        raise ValueError("--targets: empty; allowed are train, test, all, or a number >= 1")
+    if which in TARGET_SETS:
+        return which
     try:
         n = int(which)
     except ValueError:
         raise ValueError(f"--targets: allowed are train, test, all or a count, got {which!r}"
                          ) from None
-    if not 1 <= n <= len(named):
+    if n < 1:
+        raise ValueError(f"--targets: a count must be >= 1, got {n}")
+    return n
+
+
+def pick_targets(train: np.ndarray, test: np.ndarray, which: str) -> list[tuple[str, np.ndarray]]:
+    """'train', 'test', 'all', or N: N targets spread evenly over train + test."""
+    named = [("train", t) for t in train] + [("test", t) for t in test]
+    n = parse_targets(which)
+    if n == "train":
+        return named[:len(train)]
+    if n == "test":
+        return named[len(train):]
+    if n == "all":
+        return named
+    if n > len(named):
         raise ValueError(f"--targets: a count must be 1..{len(named)}, got {n}")
     return [named[i] for i in np.linspace(0, len(named) - 1, n).round().astype(int)]
 
@@ -56,6 +72,8 @@ def rollout_video(source: str, out: Path | None, targets: str = "8", episodes: i
                   size: int = 480, camera: str = "top", seed: int = 0,
                   frame_skip: int = 1) -> tuple[Path, dict]:
     """Noise-free rollouts at S_min from seeded start poses; returns the path and a summary."""
+    from arm_reach.env import CONTROL_TIMESTEP, make_env, target_layout
+    from arm_reach.training.evaluate import open_agent
     agent_path = resolve_agent(source)
     out = check_out(out or Path("videos") / f"{default_name(agent_path)}.mp4", "--out",
                     suffix=".mp4")
@@ -82,6 +100,7 @@ def rollout_video(source: str, out: Path | None, targets: str = "8", episodes: i
 def curriculum_video(run_dir: Path, story: int, out: Path | None, size: int = 480,
                      camera: str = "top", frame_skip: int = 4) -> tuple[Path, dict]:
     """The episodes recorded during training in story `story`, target growing and shrinking."""
+    from arm_reach.env import CONTROL_TIMESTEP, load_physics
     from arm_reach.training.run import load_run_config
     run_dir = Path(run_dir)
     config = load_run_config(run_dir)

@@ -21,8 +21,13 @@ from arm_reach.report import load_runs
 
 
 def _runs(spec: str) -> tuple[str, dict[int, dict]]:
-    folder, _, condition = spec.rpartition(":")
-    runs = load_runs(Path(folder))
+    folder, sep, condition = spec.rpartition(":")
+    if not sep or not folder:
+        raise SystemExit(f"{spec}: expected DIR:CONDITION (e.g. runs/quick:baseline)")
+    try:
+        runs = load_runs(Path(folder))
+    except (OSError, ValueError) as e:
+        raise SystemExit(str(e)) from None
     if condition not in runs:
         raise SystemExit(f"{spec}: no {condition!r} runs in {folder} (has {sorted(runs)})")
     return spec, {r["seed"]: r for r in runs[condition]}

@@ -319,7 +319,10 @@ CASES = [  # (argv, exit code, what the message must name)
     (["train", "smoke", "--set", "agent.hidden=[16,", "16]", "--out", "{tmp}/run"], 2,
      "unrecognized arguments: 16] (the end of a --set value split at a space? quote it"),
     (["train", "smoke", "--out", "{tmp}/run", "--set", "story.count="], 2,
-     "--set 'story.count=': an empty value; write story.count=null for none"),
+     "--set 'story.count=': an empty value; give a value (null for none, where the key "
+     "allows it)"),
+    (["evaluate", "arm_2dof_simplification", "--set", "agent.hidden=[16,16]"], 2,
+     "unrecognized arguments: --set agent.hidden=[16,16]; see"),  # no --set here: no hint
     # outputs that writing would replace or misname
     (["evaluate", "arm_2dof_simplification", "--out", "{tmp}/e.pt"], 2,
      "--out: the file's name must end in .json, got 'e.pt'"),
@@ -376,6 +379,15 @@ def test_bad_input_gives_one_line_and_leaves_nothing(tmp_path, capsys, monkeypat
     assert "Traceback" not in err
     assert files(tmp_path) == before  # nothing left behind
     assert (src / "a_file").read_text() == "mine"
+
+
+def test_the_hint_to_quote_a_set_value_is_given_where_the_shell_split_it():
+    from arm_reach.config import ConfigError, parse_override
+    with pytest.raises(ConfigError, match="a value with spaces must be quoted"):
+        parse_override("agent.hidden=[400,")  # what the shell leaves of [400, 400]
+    with pytest.raises(ConfigError) as e:
+        parse_override("agent.hidden=[400, 400")  # quoted, but not closed
+    assert "expected ',' or ']'" in str(e.value) and "quoted" not in str(e.value)
 
 
 @pytest.mark.parametrize("command", [["train", "smoke"], ["video", "arm_2dof_simplification"]])

@@ -176,8 +176,7 @@ def test_a_folder_where_the_checkpoint_belongs_is_refused_before_any_story(stopp
     (lambda r: (r / "agent.pt").write_bytes(b""), ["agent.pt: not an arm-reach agent"]),
     (lambda r: (r / "metrics.json").write_text('{"a":'), ["metrics.json: not valid JSON"]),
     (lambda r: (r / "metrics.json").write_text("[1, 2]"), ["metrics.json: holds a list"]),
-    (lambda r: (r / "metrics.json").unlink(), ["metrics.json: missing; the folder that holds "
-                                               "it is damaged"]),
+    (lambda r: (r / "metrics.json").unlink(), ["metrics.json: missing"]),
     (lambda r: (r / "stories.csv").write_text(""), ["stories.csv: holds 0 stories, but the "
                                                     "run finished all 2"]),
     (lambda r: [(r / f).unlink() for f in ("stories.csv", "episodes.csv")],
@@ -195,14 +194,17 @@ def test_output_paths_that_would_overwrite_inputs_are_refused(finished, tmp_path
     agent = finished / "agent.pt"
     kept = agent.read_bytes()
     loose = shutil.copy(agent, tmp_path / "loose.pt")
+    named = shutil.copy(agent, tmp_path / "loose.json")  # an agent file in a JSON's name
     for source, out, needle in [(finished, agent, "is a file of the run directory"),
                                 (finished, finished / "stories.csv", "a file of the run"),
-                                (loose, loose, "must end in .json")]:  # (so never the input)
+                                (loose, loose, "must end in .json"),
+                                (named, named, "is the file this command reads")]:
         code, err = run_cli(capsys, "evaluate", source, "--out", out)
         assert code == 2
         one_line(err, needle)
-    assert agent.read_bytes() == kept and Path(loose).read_bytes() == kept
+    assert agent.read_bytes() == kept == Path(loose).read_bytes() == Path(named).read_bytes()
     Path(loose).unlink()
+    Path(named).unlink()
     for argv in (["evaluate", finished, "--out", f"{tmp_path}/newdir/"],
                  ["layout", "smoke", "--out", f"{tmp_path}/newdir/"]):
         code, err = run_cli(capsys, *argv)

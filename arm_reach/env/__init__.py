@@ -20,7 +20,7 @@ from arm_reach.env.task import (
     draw_start,
     target_features,
 )
-from arm_reach.resources import resolve_arm
+from arm_reach.resources import arm_key, resolve_arm
 
 CONTROL_TIMESTEP = 0.01  # seconds per agent step (SPEC section 2)
 
@@ -46,7 +46,7 @@ def load_physics(arm: str | Path) -> ArmPhysics:
         raise ValueError(f"env.arm: {path}: not a valid MJCF model "
                          f"({' '.join(str(e).split())})") from None
     try:  # the asset conventions (docs/ASSETS.md), said here with the file that breaks them
-        physics._ids, physics.reach  # noqa: B018 (cached properties, computed here once)
+        physics._ids, physics.reach, physics.target_frame  # noqa: B018 (cached properties)
     except ValueError as e:
         raise ValueError(f"env.arm: {path}: {e}") from None
     return physics
@@ -75,7 +75,7 @@ def make_env(arm: str | Path | None = None, seed: int | None = 0,
             arm = config.arm
         elif config.arm == EnvConfig().arm:  # left at its default: the arm given is meant
             config = dataclasses.replace(config, arm=str(arm))
-        elif EnvConfig(arm=str(arm)).arm != config.arm:  # (a relative path made absolute)
+        elif arm_key(str(arm)) != config.arm:  # (as the config holds it: a path absolute)
             raise ValueError(f"arm: {str(arm)!r}, but config.arm is {config.arm!r}; give the arm "
                              "in one of them (make_env(config=EnvConfig(arm=...))), or the same "
                              "in both")

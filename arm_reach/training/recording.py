@@ -51,8 +51,6 @@ def load_traces(path: Path) -> list[EpisodeTrace]:
                          "written by train for the stories in recording.stories") from None
 
 
-
-
 def recording_path(run_dir: Path, story: int) -> Path:
     """RUN_DIR/recordings/story_NNNN.npz, or an error that lists the stories recorded."""
     path = Path(run_dir) / "recordings" / f"story_{story:04d}.npz"

@@ -51,11 +51,13 @@ from arm_reach.env import check_target_size, load_physics, make_env, target_layo
 from arm_reach.env.layout import set_size
 from arm_reach.errors import RunExistsError
 from arm_reach.io import (
+    RUN_FILES,
     atomic_torch_save,
     atomic_write_text,
     check_out,
     load_torch,
     read_csv,
+    runs_in,
     write_csv,
 )
 from arm_reach.memory import MemoryBank, ReplayMemory
@@ -245,12 +247,11 @@ def _not_a_run(d: Path) -> str:
         return "no such folder; give a run directory (the --out of `arm-reach train`)"
     if not d.is_dir():
         return ("a file, not a run directory; give the folder that holds it"
-                if d.name in ("config.yaml", "agent.pt", "checkpoint.pt") else
-                "a file, not a run directory")
-    members = sorted(p.name for p in d.iterdir() if (p / "config.yaml").is_file())
+                if d.name in RUN_FILES else "a file, not a run directory")
+    members = runs_in(d)
     if members:
         return (f"a folder of runs (a comparison's?), not a run directory (no config.yaml); "
-                f"give one of its runs, e.g. {d / members[0]}")
+                f"give one of its runs, e.g. {members[0]}")
     return "not a run directory (no config.yaml)"
 
 
