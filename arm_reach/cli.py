@@ -228,7 +228,7 @@ def cmd_layout(args: argparse.Namespace) -> int:
 def cmd_compare(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from arm_reach.compare import compare, members, stories_done
+    from arm_reach.compare import compare, members, steps_done, stories_done
     from arm_reach.env.layout import set_size
     from arm_reach.io import check_out
     from arm_reach.report import report
@@ -250,7 +250,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
             bars.append(tqdm(total=total, initial=n, unit="story", dynamic_ncols=True,
                              disable=args.quiet))
         bars[0].update(n - bars[0].n)
-        bars[0].set_postfix_str(f"runs done {done0 + done}/{len(todo)}, running {running}")
+        bars[0].set_postfix_str(f"runs done {done0 + done}/{len(todo)}, running {running}, "
+                                f"learning steps {steps_done(out, names):,}")
 
     try:
         wall = compare(todo, out, workers=args.workers, backend=args.backend,

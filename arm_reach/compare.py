@@ -155,6 +155,20 @@ def stories_done(out: Path, names: list[str]) -> int:
     return total
 
 
+def steps_done(out: Path, names: list[str]) -> int:
+    """Learning steps the members have run, stories in progress included (their
+    progress.json): for the progress bar only, so a file being replaced or unreadable counts
+    as none."""
+    import json
+    total = 0
+    for n in names:
+        try:
+            total += int(json.loads((out / n / "progress.json").read_text())["cum_steps"])
+        except (OSError, ValueError, KeyError, TypeError):
+            pass
+    return total
+
+
 def deal(todo: list[Member], out: Path, groups: int) -> list[list[Member]]:
     """The members dealt into at most `groups` lockstep groups with about the same number of
     stories left in each (the longest first, each to the group with the fewest so far), so

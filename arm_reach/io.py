@@ -55,7 +55,7 @@ def _naming(path: Path) -> Iterator[None]:
 
 # the files a run directory holds (`training.run`), which no other command may write over
 RUN_FILES = ("config.yaml", "episodes.csv", "stories.csv", "checkpoint.pt", "agent.pt",
-             "metrics.json")
+             "metrics.json", "progress.json")
 
 
 def is_run_dir(folder: Path) -> bool:

@@ -12,7 +12,7 @@ import torch
 from conftest import assert_same_agent
 
 from arm_reach.cli import main
-from arm_reach.compare import members
+from arm_reach.compare import members, steps_done
 from arm_reach.config import ConfigError
 from arm_reach.io import read_csv
 from arm_reach.training.run import train
@@ -182,6 +182,9 @@ def test_lockstep_members_write_the_runs_that_train_writes(tmp_path, workers):
             read_csv(ref / "stories.csv")), m.name
         assert (out / m.name / "episodes.csv").read_text() == (ref / "episodes.csv").read_text()
         assert_same_agent(out / m.name / "agent.pt", ref / "agent.pt")
+    names = [m.name for m in members("smoke", 2, ["baseline", "simplification"], over)]
+    assert steps_done(out, names) == sum(  # the bar's learning steps, from progress.json
+        int(read_csv(out / n / "stories.csv")[-1]["cum_steps"]) for n in names)
 
 
 def test_first_seed_names_and_seeds_the_members():

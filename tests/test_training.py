@@ -145,10 +145,29 @@ def test_train_end_to_end_writes_the_run_directory(tmp_path, capsys):
     assert {e["phase"] for e in eps} <= {"init", "adapt", "fine_tune"}
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["cum_steps"] == int(sts[-1]["cum_steps"])
+    progress = json.loads((out / "progress.json").read_text())  # as of the last story's end
+    assert (progress["story"], progress["stories"], progress["in_progress"]) == (2, 2, False)
+    assert progress["cum_steps"] == metrics["cum_steps"]
+    assert progress["story_steps"] == int(sts[-1]["steps"])
+    assert progress["story_episodes"] == int(sts[-1]["episodes"])
     # evaluate the finished run
     assert main(["evaluate", str(out)]) == 0
     assert "train" in capsys.readouterr().out
     assert json.loads((out / "agent_evaluation.json").read_text())["train_success"] >= 0
+
+
+def test_progress_json_says_how_far_the_story_in_progress_got(tmp_path, monkeypatch):
+    import arm_reach.training.run as run
+    monkeypatch.setattr(run, "PROGRESS_EVERY_S", 0.0)  # written after every episode
+    seen, counts = [], {}
+
+    def on_episode(r):
+        counts[r["story"]] = counts.get(r["story"], 0) + 1
+        p = json.loads((tmp_path / "run" / "progress.json").read_text())
+        seen.append((p["story"], p["in_progress"], p["story_episodes"], p["cum_steps"]) ==
+                    (r["story"], True, counts[r["story"]], r["cum_steps"]))
+    train(load_config("smoke"), tmp_path / "run", on_episode=on_episode)
+    assert seen and all(seen)
 
 
 @pytest.mark.parametrize("update", ["torch", "native"])

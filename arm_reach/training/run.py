@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -275,6 +276,37 @@ def load_run_config(run_dir: Path) -> Config:
         raise ConfigError(f"{path}: {e}") from None
 
 
+PROGRESS_EVERY_S = 10.0  # how often progress.json is written within a story
+
+
+class Progress:
+    """RUN_DIR/progress.json: where the run stands, within its story too (written at most every
+    PROGRESS_EVERY_S seconds, and at each story's end), so that a story of an hour shows how far
+    it got, in `compare`'s bar and after a kill. It is a report, never read back by a resume:
+    the story in progress is lost at a kill, whatever the file says."""
+
+    def __init__(self, path: Path, stories: int):
+        self.path, self.stories, self.last = path, stories, -math.inf
+        self.story_steps = self.story_episodes = 0
+
+    def episode(self, r: dict) -> None:
+        self.story_steps += r["steps"]
+        self.story_episodes += 1
+        if time.monotonic() - self.last >= PROGRESS_EVERY_S:
+            self.write(r["story"], r["cum_steps"], in_story=True, target_size=r["target_size"])
+
+    def write(self, story: int, cum_steps: int, in_story: bool,
+              target_size: float | None = None) -> None:
+        self.last = time.monotonic()
+        state = {"story": story, "stories": self.stories, "in_progress": in_story,
+                 "story_episodes": self.story_episodes, "story_steps": self.story_steps,
+                 "cum_steps": cum_steps, "target_size": target_size,
+                 "written": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+        atomic_write_text(self.path, json.dumps(state) + "\n")
+        if not in_story:
+            self.story_steps = self.story_episodes = 0
+
+
 def _json_safe(v):
     return None if isinstance(v, float) and not np.isfinite(v) else v
 
@@ -373,6 +405,7 @@ def run_member(learner: Learner, run_dir: Path, resume: bool = False,
         atomic_write_text(run_dir / "config.yaml", dump_config(config))
 
     t_run = time.perf_counter() - wall0
+    progress = Progress(run_dir / "progress.json", len(order))
     for story in range(start, len(order)):
         if stop is not None and stop():
             log.info("%s stopped after story %d of %d, as asked", run_dir, story, len(order))
@@ -381,7 +414,7 @@ def run_member(learner: Learner, run_dir: Path, resume: bool = False,
         target = train_targets[order[story]]
         number = story + 1  # stories are numbered from 1
         result = yield from run_story(learner, number, target, on_episode=lambda r: (
-            episodes.append(r), on_episode and on_episode(r)))
+            episodes.append(r), progress.episode(r), on_episode and on_episode(r)))
         last = story == len(order) - 1
         ev = {}
         if evaluator is not None and ((story + 1) % config.evaluation.every == 0 or last):
@@ -405,6 +438,7 @@ def run_member(learner: Learner, run_dir: Path, resume: bool = False,
                    {"story": number, **{k: _json_safe(v) for k, v in ev.items()}})
         atomic_torch_save(ckpt, {**_state(learner, story + 1, time.perf_counter() - t_run),
                                  "final_eval": final, "config": to_dict(config)})
+        progress.write(number, learner.cum_steps, in_story=False)
         if on_story is not None:
             on_story(row)
 
