@@ -75,7 +75,7 @@ def main() -> None:
     print("| --- | --- | --- | --- | --- | --- | --- |")
     last = max(r[1] for r in rows)
     blocks = [(lo, min(lo + args.block - 1, last)) for lo in range(1, last + 1, args.block)]
-    for lo, hi in blocks + [(1, last)]:
+    for lo, hi in blocks + ([(1, last)] if len(blocks) > 1 else []):  # then all of them
         sel = [r for r in rows if lo <= r[1] <= hi]
         both = [(sa, sb) for _, _, oa, ob, sa, sb in sel if oa and ob]
         solved = [(oa, ob) for _, _, oa, ob, _, _ in sel]
