@@ -111,11 +111,13 @@ def check_existing(todo: list[Member], out: Path) -> None:
             if (d / name).exists() and not zipfile.is_zipfile(d / name):
                 raise ValueError(f"{d / name}: not a torch file (damaged, empty or a folder); "
                                  f"move {d} out of {out}, or give a new --out")
-        if m.status(out) == "done":  # skipped, then reported: its logs must be whole
-            check_run(d)
+    names = {m.name for m in todo}
     for d in sorted(out.iterdir()):
         if run_name(d.name) and (d / "config.yaml").is_file():
-            changed = member_differences(load_run_config(d), todo[0].config)
+            config = load_run_config(d)
+            if d.name in names and (d / "agent.pt").is_file():  # skipped, then reported
+                check_run(d, config)  # its logs must be whole
+            changed = member_differences(config, todo[0].config)
             if changed:
                 first = dict([next(iter(changed.items()))])
                 more = f"; and {len(changed) - 1} more" if len(changed) > 1 else ""
