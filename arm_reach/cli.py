@@ -32,8 +32,8 @@ def cmd_train(args: argparse.Namespace) -> int:
 
     from arm_reach.config import load_config
     from arm_reach.env.layout import set_size
-    from arm_reach.errors import NonFiniteLossError
-    from arm_reach.io import check_out
+    from arm_reach.errors import TrainingDiverged
+    from arm_reach.io import check_out, drop_unbegun
     from arm_reach.training.run import load_run_config, story_order, train
 
     if args.resume:
@@ -93,17 +93,14 @@ def cmd_train(args: argparse.Namespace) -> int:
     try:
         train(config, run_dir, resume=bool(args.resume), on_episode=on_episode,
               on_story=on_story)
-    except NonFiniteLossError as e:
+    except TrainingDiverged as e:
         if (run_dir / "checkpoint.pt").is_file():
-            raise NonFiniteLossError(f"{e}; the last good checkpoint is kept: resume from the "
+            raise type(e)(f"{e}; the last good checkpoint is kept: resume from the "
                                      f"story after it with arm-reach train --resume {run_dir}"
                                      ) from None
-        if (made or emptied) and {p.name for p in run_dir.iterdir()} <= {"config.yaml"}:
-            # nothing in it but the config this command wrote: leave it as it was found
-            (run_dir / "config.yaml").unlink(missing_ok=True)
-            if made:
-                run_dir.rmdir()
-            raise NonFiniteLossError(f"{e}; no story had finished, so there is nothing to "
+        # nothing in it but what this command wrote before a story ended: leave it as found
+        if (made or emptied) and drop_unbegun(run_dir, keep_folder=emptied):
+            raise type(e)(f"{e}; no story had finished, so there is nothing to "
                                      f"resume, and {run_dir} was left as it was found"
                                      ) from None
         raise
@@ -160,10 +157,11 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 
 def cmd_video(args: argparse.Namespace) -> int:
-    from arm_reach.render import check_size, probe_gl
-    for name in ("episodes", "frame_skip"):
-        if getattr(args, name) is not None and getattr(args, name) < 1:
-            raise ValueError(f"--{name.replace('_', '-')}: must be >= 1, got {getattr(args, name)}")
+    from arm_reach.render import check_frame_skip, check_size, probe_gl
+    if args.episodes is not None and args.episodes < 1:
+        raise ValueError(f"--episodes: must be >= 1, got {args.episodes}")
+    if args.frame_skip is not None:
+        check_frame_skip(args.frame_skip)
     if args.story is not None and not args.curriculum:
         raise ValueError("--story: only with --curriculum (it picks the recorded story)")
     if args.curriculum and args.story is None:
@@ -415,7 +413,8 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--camera", default="top", help="camera name in the MJCF (default top)")
     v.add_argument("--curriculum", action="store_true", help="render recorded training episodes")
     v.add_argument("--story", type=int, help="with --curriculum: the story (numbered from 1)")
-    v.add_argument("--frame-skip", type=int, help="control steps per frame (curriculum: 4)")
+    v.add_argument("--frame-skip", type=int, help="control steps per frame, 1..100 (default 1; "
+                   "curriculum: 4)")
     v.set_defaults(func=cmd_video)
 
     g = sub.add_parser("layout", help="count and draw the training and test targets (Figure 2)")
@@ -521,8 +520,10 @@ def main(argv: list[str] | None = None) -> int:
     os.environ.setdefault("MUJOCO_GL", "egl" if args.command == "video" else "disable")
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
+    if not args.verbose:  # MuJoCo's warnings reach the error message of an unstable run
+        logging.getLogger("absl").setLevel(logging.ERROR)
     from arm_reach.config import ConfigError
-    from arm_reach.errors import NativeBuildError, NonFiniteLossError, RenderError, RunExistsError
+    from arm_reach.errors import NativeBuildError, RenderError, RunExistsError, TrainingDiverged
     try:
         try:
             with _sigterm_as_ctrl_c():
@@ -549,9 +550,12 @@ def main(argv: list[str] | None = None) -> int:
                 else "")
         print(f"arm-reach {args.command}: error: out of memory: {e}{hint}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except NonFiniteLossError as e:
-        hint = ("; finished runs and stories are kept: fix the config, and give a new --out"
-                if args.command == "compare" else "")
+    except TrainingDiverged as e:
+        hint = ""
+        if args.command == "compare":
+            hint = ("; finished runs and stories are kept: fix the config, and give a new --out"
+                    if Path(args.out).exists() else
+                    f"; no story had finished, and {args.out} was left as it was found")
         print(f"arm-reach {args.command}: training stopped: {e}{hint}", file=sys.stderr)
         return 3
     except RuntimeError as e:

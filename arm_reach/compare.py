@@ -18,7 +18,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from arm_reach.config import Config, ConfigError, load_config, parse_override
-from arm_reach.io import is_run_dir
+from arm_reach.errors import TrainingDiverged
+from arm_reach.io import drop_unbegun, is_run_dir
 
 log = logging.getLogger(__name__)
 
@@ -143,7 +144,13 @@ def run_member(member: Member, out: Path) -> str:
     status = member.status(out)
     stop = stop_asked(out)
     if status != "done" and not stop():  # a member still waiting when a stop came: not begun
-        train(member.config, out / member.name, resume=status == "resume", stop=stop)
+        made = not (out / member.name).exists()
+        try:
+            train(member.config, out / member.name, resume=status == "resume", stop=stop)
+        except TrainingDiverged as e:  # said with the member's name: it reaches compare's user
+            if made:
+                drop_unbegun(out / member.name)
+            raise type(e)(f"{member.name}: {e}") from None
     return member.name
 
 
@@ -213,7 +220,9 @@ def run_local(todo: list[Member], out: Path, workers: int,
     else:
         tasks = [(run_member, m) for m in todo]
     ctx = mp.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+    absl = logging.getLogger("absl").level  # the workers log MuJoCo's warnings as we would
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_log_level,
+                             initargs=("absl", absl)) as pool:
         try:
             pending = {pool.submit(fn, arg, out) for fn, arg in tasks}
             while pending:
@@ -232,6 +241,10 @@ def run_local(todo: list[Member], out: Path, workers: int,
             pool.shutdown(wait=False, cancel_futures=True)
             _stop(workers_now)
             raise
+
+
+def _log_level(name: str, level: int) -> None:
+    logging.getLogger(name).setLevel(level)
 
 
 def _stop(processes) -> None:
@@ -263,8 +276,9 @@ def compare(todo: list[Member], out: Path, workers: int = 2, backend: str = "loc
     if workers < 1:
         raise ValueError(f"--workers: must be >= 1, got {workers}")
     if backend == "ray":
-        from arm_reach.distributed import cluster_address
-        address = cluster_address(address)  # before anything is written
+        from arm_reach.distributed import check_ray, cluster_address
+        check_ray()  # before anything is written
+        address = cluster_address(address)
     elif todo:
         from arm_reach.agents.ddpg import check_update
         check_update(todo[0].config.agent)  # a C build that cannot be made fails here
@@ -276,16 +290,22 @@ def compare(todo: list[Member], out: Path, workers: int = 2, backend: str = "loc
             if m.status(out) != "done":  # the machine's memory cannot hold fails here
                 check_memory(m.config)
                 check_sizes(m.config)
+    made = not out.exists()
     out.mkdir(parents=True, exist_ok=True)
-    with _only_compare(out):
-        if (out / STOP).exists():  # left by the stop that this command resumes from
-            (out / STOP).unlink()
-            log.warning("removed %s: the runs go on", out / STOP)
-        t = time.perf_counter()
-        todo = [m for m in todo if m.status(out) != "done"]
-        if todo:
-            _run(todo, out, workers, backend, address, on_progress, lockstep)
-        return time.perf_counter() - t
+    try:
+        with _only_compare(out):
+            if (out / STOP).exists():  # left by the stop that this command resumes from
+                (out / STOP).unlink()
+                log.warning("removed %s: the runs go on", out / STOP)
+            t = time.perf_counter()
+            todo = [m for m in todo if m.status(out) != "done"]
+            if todo:
+                _run(todo, out, workers, backend, address, on_progress, lockstep)
+            return time.perf_counter() - t
+    except BaseException:
+        if made and out.is_dir() and not any(out.iterdir()):
+            out.rmdir()  # no member began (Ray refused, the first story failed): no folder
+        raise
 
 
 @contextlib.contextmanager

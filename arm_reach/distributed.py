@@ -11,6 +11,7 @@ Ray is an optional extra: `pip install 'arm-reach[ray]'`.
 from __future__ import annotations
 
 import io
+import logging
 import os
 import shutil
 import signal
@@ -68,6 +69,7 @@ def cluster_address(address: str | None) -> str:
     """The cluster the user named (--address, else RAY_ADDRESS), checked to answer on TCP
     within seconds: Ray's own client retries an unreachable address for many minutes. Ray's
     local cluster file (a cluster started earlier, maybe long gone) is never taken as one."""
+    flag = "--address" if address else "RAY_ADDRESS"
     address = address or os.environ.get("RAY_ADDRESS")
     if not address or address == "auto":
         raise ValueError("--address: --backend ray needs the address of a running cluster "
@@ -75,13 +77,27 @@ def cluster_address(address: str | None) -> str:
     hostport = address.split("://", 1)[-1]
     host, sep, port = hostport.rpartition(":")
     if not sep or not port.isdigit():
-        raise ValueError(f"--address: expected HOST:PORT, got {address!r}")
+        raise ValueError(f"{flag}: expected HOST:PORT, got {address!r}")
+    if not 1 <= int(port) <= 65535:
+        raise ValueError(f"{flag}: the port must be 1..65535, got {port} in {address!r}")
+    host = host[1:-1] if host.startswith("[") and host.endswith("]") else host  # IPv6: [::1]
     try:
         socket.create_connection((host, int(port)), timeout=PROBE_TIMEOUT_S).close()
     except OSError as e:
-        raise ValueError(f"--address {address}: no Ray cluster answers there "
+        raise ValueError(f"{flag} {address}: no Ray cluster answers there "
                          f"({type(e).__name__}: {e}); start one with `ray start --head`") from None
     return address
+
+
+def check_ray() -> None:
+    """Ray is installed (found, not imported: that takes seconds), or one error saying how."""
+    import importlib.util
+    try:
+        found = importlib.util.find_spec("ray") is not None
+    except ValueError:  # a ray module without a spec (sys.modules['ray'] = None)
+        found = False
+    if not found:
+        raise ValueError(INSTALL_HINT)
 
 
 def run_ray(todo: list, out: Path, address: str | None,
@@ -93,7 +109,13 @@ def run_ray(todo: list, out: Path, address: str | None,
     from arm_reach.config import to_dict
 
     handler = signal.getsignal(signal.SIGTERM)
-    ray.init(address=cluster_address(address), log_to_driver=False)
+    address = cluster_address(address)
+    try:
+        ray.init(address=address, log_to_driver=False, logging_level=logging.WARNING)
+    except (ConnectionError, RuntimeError, ValueError) as e:  # it answers, but is not one
+        first = (str(e).strip().splitlines() or [type(e).__name__])[0]
+        raise ValueError(f"--address {address}: not a Ray cluster this client can join "
+                         f"({type(e).__name__}: {first})") from None
     if threading.current_thread() is threading.main_thread():  # ray's own ends the process
         signal.signal(signal.SIGTERM, handler)  # at once: the command's says how to resume
     try:

@@ -5,8 +5,21 @@ class RunExistsError(FileExistsError):
     """The run directory exists and is not empty, and no resume was asked for."""
 
 
-class NonFiniteLossError(RuntimeError):
-    """A loss became NaN or infinite: the run stops; the last good checkpoint stays."""
+class TrainingDiverged(RuntimeError):
+    """Training cannot go on: the run stops; the last good checkpoint stays."""
+
+
+class NonFiniteLossError(TrainingDiverged):
+    """A loss became NaN or infinite."""
+
+
+class UnstableSimulationError(TrainingDiverged):
+    """MuJoCo warned during an episode: the simulation went unstable. `member` is the index
+    of the lockstep member it happened to, where a group ran."""
+
+    def __init__(self, message: str, member: int | None = None):
+        super().__init__(message)
+        self.member = member
 
 
 class RenderError(RuntimeError):

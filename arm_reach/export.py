@@ -12,10 +12,6 @@ from pathlib import Path
 from arm_reach.io import atomic_write_bytes, atomic_write_text, check_out, read_json
 from arm_reach.report import check_runs, load_runs, median_run, run_name
 
-# keys that say how a run was computed, not what it learned (an agent written before
-# agent.update existed holds none)
-HOW_RUN = {"agent.update", "agent.compile", "agent.device", "torch_threads"}
-
 
 def choose(comparison: Path, condition: str, member: str | None = None) -> tuple[dict, list]:
     """(the run to ship, every finished run of the condition); the median run needs every run
@@ -55,24 +51,36 @@ def choose(comparison: Path, condition: str, member: str | None = None) -> tuple
     return run, pool
 
 
+def check_replaceable(out: Path) -> None:
+    """OUT.pt, OUT.yaml and OUT.json replace only an earlier export (its OUT.json names the
+    comparison and member it came from), never a file of the user's, such as a config."""
+    three = [out, out.with_suffix(".yaml"), out.with_suffix(".json")]
+    there = [p for p in three if p.exists()]
+    if not there:
+        return
+    try:
+        info = read_json(three[2])
+    except (ValueError, FileNotFoundError):
+        info = {}
+    if not {"comparison", "member"} <= set(info):
+        raise ValueError(f"--out: {there[0]} exists and is not part of an exported agent (an "
+                         f"export writes {', '.join(p.name for p in three)}, and replaces only "
+                         "an earlier export); give another --out")
+
+
 def export(comparison: Path, condition: str, out: Path, member: str | None = None) -> dict:
     """Write OUT (.pt), OUT.yaml and OUT.json for the chosen run; returns the JSON's content."""
     from arm_reach.agents import load_agent
-    from arm_reach.config import describe, differences
-    from arm_reach.training.run import load_run_config
+    from arm_reach.training.run import check_agent_of_run
     out = check_out(out, "--out", suffix=".pt")
     for beside in (out.with_suffix(".yaml"), out.with_suffix(".json")):
         check_out(beside, "--out")  # all three are checked before any is written
+    check_replaceable(out)
     run, pool = choose(Path(comparison), condition, member)
     agent_file = run["dir"] / "agent.pt"
     # a damaged agent file, or one of another run, fails here, before anything is written
     _, agent_config = load_agent(agent_file)
-    changed = {k: v for k, v in differences(agent_config, load_run_config(run["dir"])).items()
-               if k not in HOW_RUN}
-    if changed:
-        raise ValueError(f"{agent_file}: not the agent of the run in {run['dir']}: its config "
-                         f"differs from the run's config.yaml ({describe(changed)}; 'there' is "
-                         "the agent file)")
+    check_agent_of_run(agent_file, agent_config)
     metrics_file = run["dir"] / "metrics.json"
     metrics = read_json(metrics_file) if metrics_file.is_file() else {}
     final = {r["dir"].name: float(r["stories"][-1]["test_success"] or "nan") for r in pool}

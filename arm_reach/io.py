@@ -66,6 +66,23 @@ def is_run_dir(folder: Path) -> bool:
         (folder / f).is_file() for f in ("stories.csv", "checkpoint.pt", "agent.pt"))
 
 
+# what a run holds before its first story ends: nothing to resume
+UNBEGUN_FILES = {"config.yaml", "progress.json"}
+
+
+def drop_unbegun(run_dir: Path, keep_folder: bool = False) -> bool:
+    """Remove a run that no story of had finished (its folder holds only UNBEGUN_FILES): the
+    files, and the folder unless `keep_folder`. Returns whether it did."""
+    run_dir = Path(run_dir)
+    if not run_dir.is_dir() or not {p.name for p in run_dir.iterdir()} <= UNBEGUN_FILES:
+        return False
+    for name in UNBEGUN_FILES:
+        (run_dir / name).unlink(missing_ok=True)
+    if not keep_folder:
+        run_dir.rmdir()
+    return True
+
+
 def runs_in(folder: Path) -> list[Path]:
     """The run directories directly in `folder` (a comparison's members), by name."""
     return sorted(p for p in Path(folder).iterdir() if (p / "config.yaml").is_file())

@@ -72,6 +72,17 @@ def probe_gl() -> None:
 MAX_SIZE = 4096
 
 
+MAX_FRAME_SKIP = 100  # at the 0.01 s control period: one frame a second
+
+
+def check_frame_skip(frame_skip: int) -> None:
+    """Control steps a frame: 1..MAX_FRAME_SKIP (fewer frames a second than one, and the
+    codec writes an empty or broken file)."""
+    if not 1 <= frame_skip <= MAX_FRAME_SKIP:
+        raise ValueError(f"--frame-skip: must be 1..{MAX_FRAME_SKIP} (control steps a frame; "
+                         f"{MAX_FRAME_SKIP} is one frame a second), got {frame_skip}")
+
+
 def check_size(size: int) -> None:
     """A frame size the video codec takes (a multiple of its 16-pixel blocks), or one error."""
     if size % 16 or size < 16:
@@ -124,6 +135,7 @@ def render_traces(physics, traces: list[EpisodeTrace], path: Path, size: int = 4
     check_camera(model, camera)
     renderer = make_renderer(model, size)
     target_site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "target")
+    check_frame_skip(frame_skip)
     fps = 1.0 / (control_timestep * frame_skip)
     hold = int(round(hold_s * fps))
     frames = 0

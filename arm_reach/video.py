@@ -108,7 +108,15 @@ def curriculum_video(run_dir: Path, story: int, out: Path | None, size: int = 48
     out = check_out(out or Path("videos") / f"{default_name(run_dir / 'agent.pt')}_story{story}"
                     ".mp4", "--out", suffix=".mp4")
     traces = load_traces(path)
-    frames = render_traces(load_physics(config.env.arm), traces, out, size=size, camera=camera,
+    physics = load_physics(config.env.arm)
+    nq = physics.model.nq
+    for t in traces:  # a recording copied in from a run of another arm
+        width = np.shape(t.qpos)[1:]
+        if width != (nq,):
+            raise ValueError(f"{path}: holds poses of {width[0] if width else 0} joint values "
+                             f"(qpos), but the run's arm {config.env.arm!r} has {nq}; the "
+                             "recording is of another arm")
+    frames = render_traces(physics, traces, out, size=size, camera=camera,
                            frame_skip=frame_skip, control_timestep=CONTROL_TIMESTEP)
     return out, {"episodes": len(traces), "reached": sum(t.success for t in traces),
                  "frames": frames}

@@ -337,6 +337,10 @@ CASES = [  # (argv, exit code, what the message must name)
      "--targets: allowed are train, test, all or a count, got 'abc'"),
     (["video", "arm_2dof_simplification", "--targets", "0", "--out", "{tmp}/v.mp4"], 2,
      "--targets: a count must be >= 1, got 0"),
+    (["video", "arm_2dof_simplification", "--frame-skip", "1000000000", "--out", "{tmp}/v.mp4"],
+     2, "--frame-skip: must be 1..100 (control steps a frame; 100 is one frame a second), got "
+     "1000000000"),
+    (["video", "arm_2dof_simplification", "--frame-skip", "0"], 2, "--frame-skip: must be 1..100"),
     (["video", "{in}/lost_checkpoint", "--curriculum", "--story", "5", "--out", "{tmp}/v.mp4"],
      2, "no recording of story 5; recorded: ['story_0001']"),
     # arms: the key and the file named
@@ -652,3 +656,34 @@ def test_a_cuda_index_past_the_devices_is_refused(tmp_path, capsys, monkeypatch)
     assert err == ("arm-reach train: error: agent.device: 'cuda:1' but this machine has 1 CUDA "
                    "device; allowed here: 'cpu', 'cuda' or cuda:0")
     assert not out.exists()
+
+
+def _unstable_arm(tmp_path):
+    """The 2-DoF arm with a servo too stiff for its Euler step: MuJoCo warns in the first
+    episode (NaN acceleration), on every seed."""
+    xml = (data_dir("assets") / "arm_2dof.xml").read_text()
+    xml = xml.replace('integrator="implicitfast"', 'integrator="Euler"').replace(
+        'timestep="0.002"', 'timestep="0.01"').replace('kp="2" dampratio="1"', 'kp="1e9"')
+    path = tmp_path / "unstable.xml"
+    path.write_text(xml)
+    return path
+
+
+@pytest.mark.parametrize("argv", [
+    ["train", "smoke"],
+    ["compare", "smoke", "--seeds", "1", "--conditions", "baseline", "--workers", "1"],
+    ["compare", "smoke", "--seeds", "2", "--lockstep", "--workers", "1"],
+], ids=["train", "compare", "compare --lockstep"])
+def test_an_unstable_simulation_stops_in_one_line_and_leaves_nothing(tmp_path, capsys, argv):
+    arm = _unstable_arm(tmp_path)
+    before = files(tmp_path)
+    out = tmp_path / "out"
+    assert main([*argv, "--out", str(out), "-q", "--set", f"env.arm={arm}"]) == 3
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err  # MuJoCo's own warning is in it, not beside it
+    assert err.startswith(f"arm-reach {argv[0]}: training stopped: "), err
+    assert "the simulation went unstable" in err and "mjWARN_BADQACC" in err, err
+    if argv[0] == "compare":
+        assert "baseline_seed0: the simulation went unstable" in err  # the member, by name
+    assert "left as it was found" in err
+    assert files(tmp_path) == before and not out.exists()

@@ -239,6 +239,38 @@ def test_export_checks_every_path_it_writes_before_it_writes_one(comparison, tmp
     assert sorted(p.name for p in tmp_path.iterdir()) == ["cmp", "x.pt", "y.json"]
 
 
+def test_export_replaces_an_earlier_export_but_no_file_of_the_users(comparison, tmp_path,
+                                                                    capsys):
+    """NAME.yaml and NAME.json are written beside --out NAME.pt: a config of the user's there,
+    or a .pt that is not an export, is refused, and kept."""
+    argv = ["export", comparison, "--condition", "simplification", "--member",
+            "simplification_seed0", "--out"]
+    (tmp_path / "mine.yaml").write_text("my config")
+    (tmp_path / "old.pt").write_text("old agent")
+    for out, mine in [(tmp_path / "mine.pt", tmp_path / "mine.yaml"),
+                      (tmp_path / "old.pt", tmp_path / "old.pt")]:
+        code, err = run_cli(capsys, *argv, out)
+        assert code == 2
+        one_line(err, f"--out: {mine} exists and is not part of an exported agent")
+    assert (tmp_path / "mine.yaml").read_text() == "my config"
+    assert (tmp_path / "old.pt").read_text() == "old agent"
+    assert not list(tmp_path.glob("*.json"))
+    assert run_cli(capsys, *argv, tmp_path / "new.pt")[0] == 0  # a new name, then over itself
+    assert run_cli(capsys, *argv, tmp_path / "new.pt")[0] == 0
+
+
+def test_evaluate_refuses_an_agent_file_copied_into_a_run_from_another(runs, tmp_path,
+                                                                       capsys):
+    run = tmp_path / "run"
+    shutil.copytree(runs[0], run)
+    shutil.copy(AGENTS / "arm_6dof_simplification.pt", run / "agent.pt")
+    for source in (run, run / "agent.pt"):
+        code, err = run_cli(capsys, "evaluate", source, "--out", tmp_path / "e.json")
+        assert code == 2
+        one_line(err, "agent.pt: not the agent of the run", "env.arm: 'arm_6dof' there")
+    assert not (tmp_path / "e.json").exists()
+
+
 def test_export_refuses_an_agent_file_of_another_run(comparison, tmp_path, capsys):
     member = comparison / "simplification_seed0"
     shutil.copy(AGENTS / "arm_6dof_simplification.pt", member / "agent.pt")

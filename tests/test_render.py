@@ -130,7 +130,7 @@ def test_no_opengl_gives_one_message_and_no_file(smoke_run, tmp_path, env):
 
 
 @needs_egl
-@pytest.mark.parametrize("what", ["camera", "recording"])
+@pytest.mark.parametrize("what", ["camera", "recording", "another arm"])
 def test_bad_input_found_after_opengl_is_one_line_and_no_file(smoke_run, tmp_path, what):
     """The checks that need the model or the recording run after OpenGL is probed (MuJoCo must
     not load before it), so they are tested here, where rendering works."""
@@ -138,13 +138,20 @@ def test_bad_input_found_after_opengl_is_one_line_and_no_file(smoke_run, tmp_pat
         args, needle = [str(smoke_run), "--targets", "1", "--camera", "nope"], (
             "--camera: no camera 'nope' in the model; allowed are ['top'")
     else:
+        from arm_reach.training.recording import EpisodeTrace, save_traces
         run = tmp_path / "run"
         run.mkdir()
         (run / "config.yaml").write_text((smoke_run / "config.yaml").read_text())
         (run / "recordings").mkdir()
-        (run / "recordings" / "story_0001.npz").write_bytes(b"PK\x03\x04 cut short")
-        args, needle = [str(run), "--curriculum", "--story", "1"], (
-            "story_0001.npz: not a readable recording")
+        recording = run / "recordings" / "story_0001.npz"
+        if what == "recording":
+            recording.write_bytes(b"PK\x03\x04 cut short")
+            needle = "story_0001.npz: not a readable recording"
+        else:  # the poses of a 6-joint arm, in a run of the 2-DoF arm
+            save_traces(recording, [EpisodeTrace(qpos=[np.zeros(6)] * 3)])
+            needle = ("story_0001.npz: holds poses of 6 joint values (qpos), but the run's arm "
+                      "'arm_2dof' has 2; the recording is of another arm")
+        args = [str(run), "--curriculum", "--story", "1"]
     mp4 = tmp_path / "v.mp4"
     proc = subprocess.run([sys.executable, "-m", "arm_reach.cli", "video", *args, "--out",
                            str(mp4)], env=ENV_EGL, capture_output=True, text=True, timeout=300)

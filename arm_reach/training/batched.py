@@ -11,7 +11,8 @@ mini-batch, and one masked update. Episode starts go through the dm_control envi
 It computes what `stories.run_episode` (the reference, on dm_control's `Environment.step`)
 computes, transition for transition: `tests/test_batched.py` checks the two for equality.
 MuJoCo's warnings (an unstable simulation) are checked once per episode, at its end, rather
-than after every step as dm_control does; either way the run stops with `PhysicsError`.
+than after every step as dm_control does; either way the run stops with
+`UnstableSimulationError`.
 """
 
 from __future__ import annotations
@@ -20,14 +21,17 @@ from collections.abc import Callable
 
 import mujoco
 import numpy as np
-from dm_control.rl.control import PhysicsError
 
 from arm_reach.agents import DDPG
 from arm_reach.config import Config, ConfigError
 from arm_reach.env.physics import distance, kinematic_step
 from arm_reach.env.task import joint_features
+from arm_reach.errors import UnstableSimulationError
 from arm_reach.memory import relabel
 from arm_reach.training.stories import Episode, Learner, Requests
+
+UNSTABLE = ("the simulation went unstable; see env.arm's timestep and gains, and "
+            "agent.actor_lr and agent.critic_lr. MuJoCo warned")
 
 
 class _Arm:
@@ -48,6 +52,11 @@ class _Arm:
 
     def warnings(self) -> int:
         return sum(w.number for w in self.data.warning)
+
+    def warned(self) -> str:
+        """MuJoCo's warnings since the episode began (its reset clears them), by name."""
+        return ", ".join(f"{mujoco.mjtWarning(k).name} (info {w.lastinfo})"
+                         for k, w in enumerate(self.data.warning) if w.number)
 
     def step(self) -> None:
         """`ArmPhysics.step(n_sub)`: dm_control's legacy step, or the kinematic one."""
@@ -174,8 +183,7 @@ def drive_batched(runs: list[Requests], learners: list[Learner], agent: DDPG,
         for j in np.flatnonzero(ended):
             i = rows[j]
             if arms[i].warnings() > warnings[i]:
-                raise PhysicsError(f"member {i}: MuJoCo warned during the episode (an unstable "
-                                   "simulation); see the model's timestep and gains")
+                raise UnstableSimulationError(f"{UNSTABLE}: {arms[i].warned()}", member=i)
             running[i] = False
             send(i, (bool(reached[j]), int(steps[i])))
     return results

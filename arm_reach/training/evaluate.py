@@ -42,7 +42,9 @@ def default_out(agent_path: Path) -> Path:
 def open_agent(path: Path) -> tuple[DDPG, Config, ArmPhysics]:
     """An agent file and the physics of its config's arm: an arm that cannot be loaded (a
     model file moved since the run) is an error of the agent file."""
+    from arm_reach.training.run import check_agent_of_run
     agent, config = load_agent(path)
+    check_agent_of_run(path, config)
     try:
         physics = load_physics(config.env.arm)
     except (FileNotFoundError, ValueError) as e:

@@ -14,9 +14,16 @@ import torch
 
 from arm_reach.agents import DDPG
 from arm_reach.config import Config
+from arm_reach.io import drop_unbegun
 from arm_reach.memory import MemoryBank
 from arm_reach.training.batched import check_group, drive_batched
-from arm_reach.training.run import build_learner, check_memory, run_member, torch_seed
+from arm_reach.training.run import (
+    build_learner,
+    check_memory,
+    run_member,
+    torch_seed,
+    unstable_said,
+)
 
 
 def build_lockstep(configs: list[Config]) -> tuple[DDPG, list]:
@@ -50,12 +57,11 @@ def run_lockstep(members: list[tuple[Config, Path, bool]],
                            on_story=None if on_story is None else (lambda r, i=i: on_story(i, r)),
                            stop=stop)
                 for i, (lr, (_, run_dir, resume)) in enumerate(zip(learners, members))]
-        return drive_batched(runs, learners, agent, on_finish)
+        with unstable_said([Path(d).name for _, d, _ in members]):
+            return drive_batched(runs, learners, agent, on_finish)
     except Exception:
         # a member refused at its start (a damaged checkpoint) stops the group: the folders
         # this call made for the members before it, which hold only their config, go again
         for d in made:
-            if d.is_dir() and {p.name for p in d.iterdir()} <= {"config.yaml"}:
-                (d / "config.yaml").unlink(missing_ok=True)
-                d.rmdir()
+            drop_unbegun(d)
         raise

@@ -17,6 +17,7 @@ progress lines, the figures, `recording.stories` and `arm-reach video --story`.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import math
@@ -50,7 +51,7 @@ from arm_reach.config import (
 )
 from arm_reach.env import check_target_size, load_physics, make_env, target_layout
 from arm_reach.env.layout import set_size
-from arm_reach.errors import RunExistsError
+from arm_reach.errors import RunExistsError, UnstableSimulationError
 from arm_reach.io import (
     RUN_FILES,
     atomic_torch_save,
@@ -63,7 +64,7 @@ from arm_reach.io import (
 )
 from arm_reach.memory import MemoryBank, ReplayMemory
 from arm_reach.resources import physical_memory
-from arm_reach.training.batched import drive_batched
+from arm_reach.training.batched import UNSTABLE, drive_batched
 from arm_reach.training.evaluation import Evaluator
 from arm_reach.training.recording import save_traces
 from arm_reach.training.stories import Learner, Requests, drive, run_story
@@ -256,6 +257,28 @@ def _not_a_run(d: Path) -> str:
     return "not a run directory (no config.yaml)"
 
 
+# keys that say how a run was computed, not what it learned (an agent written before
+# agent.update existed holds none)
+HOW_RUN = {"agent.update", "agent.compile", "agent.device", "torch_threads"}
+
+
+def check_agent_of_run(agent_file: Path, agent_config: Config) -> None:
+    """An agent file in a run directory (RUN/agent.pt, RUN/checkpoints/story_K.pt) holds the
+    config of that run, or it is one error: an agent copied in from another run, or another
+    arm, is not that run's."""
+    agent_file = Path(agent_file)
+    run_dir = agent_file.parent.parent if agent_file.parent.name == "checkpoints" else (
+        agent_file.parent if agent_file.name == "agent.pt" else None)
+    if run_dir is None or not (run_dir / "config.yaml").is_file():
+        return
+    changed = {k: v for k, v in differences(agent_config, load_run_config(run_dir)).items()
+               if k not in HOW_RUN | {"story.count"}}  # (a count a resume may extend)
+    if changed:
+        raise ValueError(f"{agent_file}: not the agent of the run in {run_dir}: its config "
+                         f"differs from the run's config.yaml ({describe(changed)}; 'there' is "
+                         "the agent file)")
+
+
 def load_run_config(run_dir: Path) -> Config:
     path = Path(run_dir) / "config.yaml"
     if not path.is_file():
@@ -329,9 +352,25 @@ def train(config: Config, run_dir: Path, resume: bool = False,
     check_memory(config)
     learner = build_learner(config)
     run = run_member(learner, run_dir, resume, on_episode, on_story, stop)
-    if engine == "reference":
-        return drive(run, learner)
-    return drive_batched([run], [learner], learner.agent.agent)[0]
+    with unstable_said():
+        if engine == "reference":
+            return drive(run, learner)
+        return drive_batched([run], [learner], learner.agent.agent)[0]
+
+
+@contextlib.contextmanager
+def unstable_said(names: list[str] | None = None):
+    """dm_control's `PhysicsError` (the reference step, an evaluation) said as the batched
+    engine says it, an `UnstableSimulationError`; with `names`, prefixed with the member's."""
+    from dm_control.rl.control import PhysicsError
+    try:
+        yield
+    except PhysicsError as e:
+        raise UnstableSimulationError(f"{UNSTABLE}: {e}") from None
+    except UnstableSimulationError as e:
+        if names is None or e.member is None:
+            raise
+        raise UnstableSimulationError(f"{names[e.member]}: {e}", e.member) from None
 
 
 def run_member(learner: Learner, run_dir: Path, resume: bool = False,
