@@ -38,6 +38,9 @@ class Member:
         return "resume" if (d / "config.yaml").is_file() else "new"
 
 
+MAX_SEEDS = 10_000  # a sweep's runs per condition; more is a typo, not a plan
+
+
 def members(config_source: str | Path, seeds: int, conditions: list[str],
             overrides: list[str] = (), first_seed: int = 0) -> list[Member]:
     """One member per condition and seed first_seed..first_seed+seeds-1; configs are checked
@@ -46,8 +49,8 @@ def members(config_source: str | Path, seeds: int, conditions: list[str],
     if bad or not conditions or len(set(conditions)) < len(conditions):
         raise ValueError(f"--conditions: allowed are {list(CONDITIONS)}, each at most once, "
                          f"got {conditions}")
-    if seeds < 1:
-        raise ValueError(f"--seeds: must be >= 1, got {seeds}")
+    if not 1 <= seeds <= MAX_SEEDS:
+        raise ValueError(f"--seeds: must be 1..{MAX_SEEDS:,} (runs per condition), got {seeds}")
     if first_seed < 0:
         raise ValueError(f"--first-seed: must be >= 0, got {first_seed}")
     for text in overrides:  # compare sets these per member: an override would be lost
@@ -286,10 +289,12 @@ def compare(todo: list[Member], out: Path, workers: int = 2, backend: str = "loc
     check_existing(todo, out)
     if todo:
         from arm_reach.training.run import check_memory, check_sizes
-        for m in todo:  # an arm that cannot be loaded, a target too large, or a run that
-            if m.status(out) != "done":  # the machine's memory cannot hold fails here
-                check_memory(m.config)
-                check_sizes(m.config)
+        left = [m for m in todo if m.status(out) != "done"]
+        # runs this machine holds at once (Ray's nodes hold one a core: each checks its own)
+        at_once = 1 if backend == "ray" else len(left) if lockstep else min(workers, len(left))
+        for m in left:  # an arm that cannot be loaded, a target too large, or runs that the
+            check_memory(m.config, at_once)  # machine's memory cannot hold fail here
+            check_sizes(m.config)
     made = not out.exists()
     out.mkdir(parents=True, exist_ok=True)
     try:

@@ -13,6 +13,7 @@ import collections.abc
 import dataclasses
 import json
 import math
+import os
 import re
 import reprlib
 import sys
@@ -321,6 +322,8 @@ def _type_name(tp: Any) -> str:
 
 def _convert(tp: Any, value: Any, key: str) -> Any:
     origin = typing.get_origin(tp)
+    if hasattr(value, "dtype") and hasattr(value, "tolist"):  # numpy: np.int64(5), an array
+        value = value.tolist()
     if dataclasses.is_dataclass(tp):
         if not isinstance(value, dict):
             raise ConfigError(f"{key}: expected a mapping, got {show(value)}")
@@ -369,13 +372,24 @@ def _check(f: dataclasses.Field, value: Any, key: str) -> None:
             raise ConfigError(f"{key}: must be {allowed}, got {show(v)}")
 
 
-def _build(cls: type, data: dict, prefix: str = "") -> Any:
-    hints = typing.get_type_hints(cls)
-    fields = {f.name: f for f in dataclasses.fields(cls)}
-    unknown = sorted(str(k) for k in set(data) - set(fields))
+def _known_keys(cls: type, data: dict, prefix: str = "") -> None:
+    """Every key of `data`, at every level, is one of `cls`'s, or one `ConfigError` naming it
+    (only the keys: a file in a `base:` chain is checked alone for them)."""
+    fields = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(str(k) for k in set(data) - fields)
     if unknown:
         raise ConfigError(f"{prefix}{show(unknown[0])[1:-1]}: unknown key; allowed under "
                           f"{prefix.rstrip('.') or 'the top level'} are {sorted(fields)}")
+    hints = typing.get_type_hints(cls)
+    for name, value in data.items():
+        if dataclasses.is_dataclass(hints[name]) and isinstance(value, dict):
+            _known_keys(hints[name], value, f"{prefix}{name}.")
+
+
+def _build(cls: type, data: dict, prefix: str = "") -> Any:
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    _known_keys(cls, {k: None for k in data}, prefix)
     kwargs = {}
     for name, value in data.items():
         key = prefix + name
@@ -410,26 +424,40 @@ def _load_yaml(path: Path, seen: tuple[Path, ...] = ()) -> dict:
     if path in seen:
         raise ConfigError(f"base: {path} includes itself")
     try:
-        data = read_yaml(path.read_text()) or {}
+        data = read_yaml(path.read_text())
     except yaml.YAMLError as e:
         raise ConfigError(f"{path}: not valid YAML ({yaml_problem(e)})") from None
     except UnicodeDecodeError as e:
         raise ConfigError(f"{path}: not a text file in UTF-8 (byte {e.start})") from None
+    if data is None:  # (not the defaults: a file emptied by mistake would start hours of work)
+        raise ConfigError(f"{path}: empty (no keys); write base: paper for the paper's "
+                          "settings, then the keys to change")
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: the top level must be a mapping")
+    try:  # this file's own keys, said with its name (a base's are, where it is read)
+        _known_keys(Config, {k: v for k, v in data.items() if k != "base"})
+    except ConfigError as e:
+        raise ConfigError(f"{path}: {e}") from None
+    return _with_base(data, path, seen)
+
+
+def _with_base(data: dict, path: Path | None, seen: tuple[Path, ...] = ()) -> dict:
+    """`data` over the config its `base:` names (a file beside `path`, or any config)."""
+    data = dict(data)
     base = data.pop("base", None)
+    where = f"{path}: " if path is not None else ""
     if base is None:
         return data
-    if not isinstance(base, str):
-        raise ConfigError(f"{path}: base: expected the name or path of one config, got "
+    if not isinstance(base, str | Path) or not str(base).strip():
+        raise ConfigError(f"{where}base: expected the name or path of one config, got "
                           f"{show(base)}")
-    base_path = path.parent / base
+    base_path = path.parent / base if path is not None else Path(base)
     if not base_path.is_file():
         try:
             base_path = resolve_config_path(base)
         except ConfigError as e:
-            raise ConfigError(f"{path}: base: {e}") from None
-    return _merge(_load_yaml(base_path, seen + (path,)), data)
+            raise ConfigError(f"{where}base: {e}") from None
+    return _merge(_load_yaml(base_path, seen + ((path,) if path is not None else ())), data)
 
 
 def parse_override(text: str) -> dict:
@@ -458,19 +486,29 @@ def parse_override(text: str) -> dict:
 
 def load_config(source: str | Path | dict | None = None, overrides: list[str] = ()) -> Config:
     """Build a checked `Config` from a YAML path / packaged name / dict, then `--set` overrides."""
+    if overrides is None:
+        overrides = ()
+    if isinstance(overrides, str) or not all(isinstance(o, str) for o in overrides):
+        raise TypeError(f"overrides: a list of 'key.sub=value' strings, got "
+                        f"{type(overrides).__name__} {show(overrides)}")
     sets = [parse_override(text) for text in overrides]  # first: a --set split by the shell
     if source is None:                                   # would else be read as the config
         data: dict = {}
     elif isinstance(source, dict):
-        data = dict(source)
-    else:
+        data = _with_base(source, None)
+    elif isinstance(source, str | os.PathLike):
         data = _load_yaml(resolve_config_path(source))
+    else:
+        raise TypeError(f"source: a packaged config's name, a YAML file's path or a dict, got "
+                        f"{type(source).__name__}")
     for override in sets:
         data = _merge(data, override)
     return from_dict(data)
 
 
 def from_dict(data: dict) -> Config:
+    if not isinstance(data, dict):
+        raise TypeError(f"data: a mapping of config keys, got {type(data).__name__}")
     return _build(Config, data)
 
 

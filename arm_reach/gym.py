@@ -102,6 +102,8 @@ class ArmReachEnv(gymnasium.Env):
             xyz = xyz.ravel()
             if xyz.shape not in ((2,), (3,)) or not np.isfinite(xyz).all():
                 raise ValueError(expected)
+        if isinstance(max_steps, float) and not np.isfinite(max_steps):  # (JSON: 'NaN')
+            raise ValueError(f"max_steps: must be an integer >= 1, got {max_steps!r}")
         overrides = [f"env.{k}={json.dumps(v.item() if isinstance(v, np.generic) else v)}"
                      for k, v in (("arm", None if arm is None else os.fspath(arm)),
                                   ("max_steps", max_steps)) if v is not None]
@@ -212,4 +214,8 @@ class ArmReachEnv(gymnasium.Env):
 
 
 if "ArmReach-v0" not in gymnasium.registry:
-    gymnasium.register(id="ArmReach-v0", entry_point="arm_reach.gym:ArmReachEnv")
+    # without gymnasium's passive checker: in gymnasium 1.4 a first reset() that the
+    # environment refuses (a bad seed) leaves it broken, and the next step() fails inside it.
+    # The tests run gymnasium's full check_env on the environment instead.
+    gymnasium.register(id="ArmReach-v0", entry_point="arm_reach.gym:ArmReachEnv",
+                       disable_env_checker=True)

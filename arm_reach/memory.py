@@ -41,6 +41,11 @@ class MemoryBank:
             raise MemoryError(f"Unable to allocate replay memories of {capacity} transitions "
                               f"({e})") from None
 
+    @staticmethod
+    def transition_bytes(obs_dim: int, action_dim: int) -> int:
+        """Bytes one stored transition takes (the arrays `_allocate` makes)."""
+        return 4 * (2 * obs_dim + action_dim + 2) + 8
+
     def _allocate(self, members: int, capacity: int, obs_dim: int, action_dim: int) -> None:
         self.obs = np.zeros((members, capacity, obs_dim), np.float32)
         self.action = np.zeros((members, capacity, action_dim), np.float32)

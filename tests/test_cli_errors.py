@@ -175,7 +175,11 @@ CASES = [  # (argv, exit code, what the message must name)
     (["train", "smoke", "--out", "{tmp}/run", "--set", "agent.gamma=.inf"], 2,
      "agent.gamma: must be a finite number, got inf"),
     (["train", "smoke", "--out", "{tmp}/run", "--set", "memory.capacity=1e14"], 2,
-     "out of memory: Unable to allocate"),
+     "memory.capacity: 1 run x 2 replay memories of 100,000,000,000,000 transitions need"),
+    (["compare", "smoke", "--seeds", "1000000000", "--out", "{tmp}/cmp"], 2,
+     "--seeds: must be 1..10,000 (runs per condition), got 1000000000"),
+    (["compare", "smoke", "--out", "{tmp}/cmp", "--lockstep", "--set", "memory.capacity=3e8"], 2,
+     "memory.capacity: 6 runs at once x 2 replay memories of 300,000,000 transitions need"),
     (["train", "smoke", "--out", "{tmp}/run", "--set", "env.arm={in}/bad.xml"], 2,
      "env.arm: {in}/bad.xml: not a valid MJCF model (XML parse error"),
     (["compare", "smoke", "--out", "{tmp}/cmp", "--set", "env.arm={in}/bad.xml"], 2,
@@ -256,8 +260,8 @@ CASES = [  # (argv, exit code, what the message must name)
     (["report", "{in}/bad_config"], 2, "config.yaml: not valid YAML (line 2, column 1"),
     # values no machine, or no simulation, can run: refused before any work
     (["train", "smoke", "--out", "{tmp}/run", "--set", "memory.capacity=1180591620717411303424"],
-     2, "out of memory: Unable to allocate replay memories of 1180591620717411303424 "
-     "transitions"),
+     2, "memory.capacity: 1 run x 2 replay memories of 1,180,591,620,717,411,303,424 "
+     "transitions need"),
     (["train", "smoke", "--out", "{tmp}/run", "--set", "agent.hidden=[1000000000000]"], 2,
      "agent.hidden: networks of widths [1000000000000] (21,000,000,000,003 parameters)"),
     (["compare", "smoke", "--out", "{tmp}/cmp", "--set", "agent.hidden=[1000000000000]"], 2,

@@ -111,6 +111,8 @@ def one_line(e: pytest.ExceptionInfo) -> str:
     ({"arm": 5}, TypeError, ["arm: expected an arm name", "got 5"]),
     ({"config": 5}, TypeError, ["config: expected a packaged config name", "or a dict, got 5"]),
     ({"targets": np.zeros((2, 3))}, ValueError, ["targets: allowed are 'train', 'test', got"]),
+    ({"max_steps": float("nan")}, ValueError, ["max_steps: must be an integer >= 1, got nan"]),
+    ({"max_steps": float("inf")}, ValueError, ["max_steps: must be an integer >= 1, got inf"]),
 ])
 def test_bad_arguments_name_themselves_at_construction(kwargs, error, needles):
     with pytest.raises(error) as e:
@@ -204,6 +206,16 @@ def test_reset_refuses_a_seed_outside_the_task_streams_range(seed, error):
     with pytest.raises(error) as e:
         env.reset(seed=seed)
     assert one_line(e).startswith("seed: must be None or an integer in [0, 2**32 - 1], got")
+
+
+@pytest.mark.parametrize("first", [{"seed": -1}, {"options": {"a": 1}}])
+def test_a_refused_first_reset_leaves_the_made_environment_usable(first):
+    env = gym.make("ArmReach-v0", max_steps=5)
+    with pytest.raises(ValueError):
+        env.reset(**first)
+    env.reset(seed=1)
+    obs, *_ = env.step(np.zeros(2))
+    assert env.observation_space.contains(obs)
 
 
 def test_reset_takes_seeds_across_the_whole_range_and_numpy_integers():

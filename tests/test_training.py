@@ -1,5 +1,6 @@
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -338,6 +339,32 @@ def test_yaml_merge_keys_work_and_a_key_given_twice_does_not():
     for name in ("paper", "smoke", "quick"):  # what dump_config writes reads back
         config = load_config(name)
         assert load_config(read_yaml(dump_config(config))) == config
+
+
+def test_config_files_and_dicts_as_a_researcher_writes_them(tmp_path):
+    from arm_reach.config import ConfigError
+    (tmp_path / "empty.yaml").write_text("# nothing yet\n")
+    (tmp_path / "blank_base.yaml").write_text('base: ""\n')
+    (tmp_path / "typo.yaml").write_text("base: smoke\nagent:\n  gama: 0.9\n")
+    (tmp_path / "child.yaml").write_text("base: typo.yaml\nseed: 3\n")
+    for name, needle in [("empty", "empty.yaml: empty (no keys); write base: paper"),
+                         ("blank_base", "blank_base.yaml: base: expected the name or path"),
+                         ("child", "typo.yaml: agent.gama: unknown key")]:  # the file that has it
+        with pytest.raises(ConfigError, match=re.escape(needle)):
+            load_config(tmp_path / f"{name}.yaml")
+    # a dict takes base: as a file does, and numpy numbers as Python's
+    config = load_config({"base": "smoke", "agent": {"hidden": np.array([8, 8])},
+                          "env": {"max_steps": np.int64(50)}})
+    assert config.agent.hidden == (8, 8) and config.env.max_steps == 50
+    assert config.story == load_config("smoke").story
+    for args, needle in [((5,), "source: a packaged config's name, a YAML file's path or a dict, "
+                                "got int"),
+                         (("smoke", "seed=1"), "overrides: a list of 'key.sub=value' strings, "
+                                               "got str 'seed=1'"),
+                         (("smoke", [5]), "overrides: a list of")]:
+        with pytest.raises(TypeError, match=re.escape(needle)):
+            load_config(*args)
+    assert load_config("smoke", None) == load_config("smoke")
 
 
 def test_packaged_configs_compose():

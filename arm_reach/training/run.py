@@ -123,9 +123,17 @@ def check_memory(config: Config, members: int = 1) -> None:
     `members` runs of `config` (a lockstep group shares one agent): the networks
     (`agent.hidden`), and the evaluation's environments, one per evaluated target (`layout`)."""
     env = make_env(config.env.arm, seed=0, config=config.env)
-    check_fits_memory(env.observation_spec()["observation"].shape[0], env.action_spec().shape[0],
-                      config.agent, members)
+    obs_dim, action_dim = env.observation_spec()["observation"].shape[0], env.action_spec().shape[0]
+    check_fits_memory(obs_dim, action_dim, config.agent, members)
     total, ev = physical_memory(), config.evaluation
+    cap = config.memory.capacity
+    memories = 2 * members * cap * MemoryBank.transition_bytes(obs_dim, action_dim)
+    if total is not None and memories > total:  # numpy would take it, and fail hours later
+        most = total // (2 * members * MemoryBank.transition_bytes(obs_dim, action_dim))
+        runs = f"{members} runs at once" if members > 1 else "1 run"
+        raise ConfigError(f"memory.capacity: {runs} x 2 replay memories of {cap:,} "
+                          f"transitions need {memories / 2**30:,.1f} GiB, more than this "
+                          f"machine's {total / 2**30:.1f} GiB; allowed are at most {most:,}")
     counts = {name: set_size(getattr(config.layout, name)) for name in ("train", "test")
               if ev.every and getattr(ev, name)}
     if total is None or not counts:
