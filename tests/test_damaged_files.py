@@ -103,6 +103,14 @@ def _nan_actor(data):
     ("arm_moved.pt", {"config": lambda d: {**d["config"], "env": {
         **d["config"]["env"], "arm": "/nonexistent/arm.xml"}}},
      ["the agent's config", "env.arm", "/nonexistent/arm.xml"]),
+    # values that only the arm can refuse: said as the agent file's too
+    ("planar_elevations.pt", {"config": lambda d: {**d["config"], "layout": {
+        **d["config"]["layout"], "train": {**d["config"]["layout"]["train"],
+                                           "elevations_deg": [30.0]}}}},
+     ["the agent's config: layout.train.elevations_deg: this arm is planar"]),
+    ("s_min_huge.pt", {"config": lambda d: {**d["config"], "curriculum": {
+        **d["config"]["curriculum"], "s_min": 0.5, "s_max": 0.5}}},
+     ["the agent's config: curriculum.s_min: 0.5 m covers the whole workspace"]),
 ])
 def test_a_damaged_agent_file_is_named_with_what_is_wrong(tmp_path, capsys, name, changes,
                                                           needles):

@@ -7,10 +7,12 @@ import math
 from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
+
 from arm_reach.agents import DDPG, load_agent
 from arm_reach.agents.ddpg import check_fits
 from arm_reach.config import Config, ConfigError
-from arm_reach.env import load_physics, target_layout
+from arm_reach.env import check_target_size, load_physics, target_layout
 from arm_reach.env.physics import ArmPhysics
 from arm_reach.io import atomic_write_text, check_out
 from arm_reach.resources import data_dir, resolve_agent
@@ -45,8 +47,11 @@ def open_agent(path: Path) -> tuple[DDPG, Config, ArmPhysics]:
     from arm_reach.training.run import check_agent_of_run
     agent, config = load_agent(path)
     check_agent_of_run(path, config)
-    try:
+    try:  # what only the arm can check: its layout, and S_min on its targets
         physics = load_physics(config.env.arm)
+        train, test = target_layout(physics, config.layout)
+        check_target_size(physics, np.concatenate([train, test]), config.curriculum.s_min,
+                          "curriculum.s_min")
     except (FileNotFoundError, ValueError) as e:
         raise ConfigError(f"{path}: the agent's config: {e}") from None
     return agent, config, physics
