@@ -95,14 +95,13 @@ def cmd_train(args: argparse.Namespace) -> int:
               on_story=on_story)
     except TrainingDiverged as e:
         if (run_dir / "checkpoint.pt").is_file():
-            raise type(e)(f"{e}; the last good checkpoint is kept: resume from the "
-                                     f"story after it with arm-reach train --resume {run_dir}"
-                                     ) from None
+            raise type(e)(f"{e}; the finished stories are kept in {run_dir}, but a resume "
+                          "would compute the same run and stop here again: fix the config, "
+                          "and train into a new --out") from None
         # nothing in it but what this command wrote before a story ended: leave it as found
         if (made or emptied) and drop_unbegun(run_dir, keep_folder=emptied):
-            raise type(e)(f"{e}; no story had finished, so there is nothing to "
-                                     f"resume, and {run_dir} was left as it was found"
-                                     ) from None
+            raise type(e)(f"{e}; no story had finished, and {run_dir} was left as it was "
+                          "found") from None
         raise
     except KeyboardInterrupt as e:
         for b in bars:
@@ -553,9 +552,11 @@ def main(argv: list[str] | None = None) -> int:
     except TrainingDiverged as e:
         hint = ""
         if args.command == "compare":
+            from arm_reach.io import is_run_dir
+            out = Path(args.out)
+            kept = out.is_dir() and any(is_run_dir(p) for p in out.iterdir())
             hint = ("; finished runs and stories are kept: fix the config, and give a new --out"
-                    if Path(args.out).exists() else
-                    f"; no story had finished, and {args.out} was left as it was found")
+                    if kept else "; no story had finished, and nothing was kept")
         print(f"arm-reach {args.command}: training stopped: {e}{hint}", file=sys.stderr)
         return 3
     except RuntimeError as e:

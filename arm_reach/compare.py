@@ -222,6 +222,7 @@ def run_local(todo: list[Member], out: Path, workers: int,
         tasks = [(run_group, g) for g in deal(todo, out, workers)]
     else:
         tasks = [(run_member, m) for m in todo]
+    made = [out / m.name for m in todo if not (out / m.name).exists()]
     ctx = mp.get_context("spawn")
     absl = logging.getLogger("absl").level  # the workers log MuJoCo's warnings as we would
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_log_level,
@@ -243,6 +244,8 @@ def run_local(todo: list[Member], out: Path, workers: int,
             workers_now = list((getattr(pool, "_processes", None) or {}).values())
             pool.shutdown(wait=False, cancel_futures=True)
             _stop(workers_now)
+            for d in made:  # members stopped inside their first story: nothing to resume
+                drop_unbegun(d)
             raise
 
 
@@ -290,10 +293,10 @@ def compare(todo: list[Member], out: Path, workers: int = 2, backend: str = "loc
     if todo:
         from arm_reach.training.run import check_memory, check_sizes
         left = [m for m in todo if m.status(out) != "done"]
-        # runs this machine holds at once (Ray's nodes hold one a core: each checks its own)
+        # the runs this machine holds at once (Ray's replay memories are its nodes' to hold)
         at_once = 1 if backend == "ray" else len(left) if lockstep else min(workers, len(left))
         for m in left:  # an arm that cannot be loaded, a target too large, or runs that the
-            check_memory(m.config, at_once)  # machine's memory cannot hold fail here
+            check_memory(m.config, at_once, replay=backend != "ray")  # memory can't hold
             check_sizes(m.config)
     made = not out.exists()
     out.mkdir(parents=True, exist_ok=True)

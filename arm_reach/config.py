@@ -488,6 +488,8 @@ def load_config(source: str | Path | dict | None = None, overrides: list[str] = 
     """Build a checked `Config` from a YAML path / packaged name / dict, then `--set` overrides."""
     if overrides is None:
         overrides = ()
+    if not isinstance(overrides, str):
+        overrides = list(overrides)  # (a generator is read once)
     if isinstance(overrides, str) or not all(isinstance(o, str) for o in overrides):
         raise TypeError(f"overrides: a list of 'key.sub=value' strings, got "
                         f"{type(overrides).__name__} {show(overrides)}")

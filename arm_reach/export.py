@@ -53,7 +53,8 @@ def choose(comparison: Path, condition: str, member: str | None = None) -> tuple
 
 def check_replaceable(out: Path) -> None:
     """OUT.pt, OUT.yaml and OUT.json replace only an earlier export (its OUT.json names the
-    comparison and member it came from), never a file of the user's, such as a config."""
+    comparison and member it came from, or OUT.pt is an agent), never a file of the user's,
+    such as a config."""
     three = [out, out.with_suffix(".yaml"), out.with_suffix(".json")]
     there = [p for p in three if p.exists()]
     if not there:
@@ -62,10 +63,20 @@ def check_replaceable(out: Path) -> None:
         info = read_json(three[2])
     except (ValueError, FileNotFoundError):
         info = {}
-    if not {"comparison", "member"} <= set(info):
+    if not {"comparison", "member"} <= set(info) and not _is_agent(out):
         raise ValueError(f"--out: {there[0]} exists and is not part of an exported agent (an "
                          f"export writes {', '.join(p.name for p in three)}, and replaces only "
                          "an earlier export); give another --out")
+
+
+def _is_agent(path: Path) -> bool:
+    """An arm-reach agent file (a shipped agent written before exports named their source)."""
+    from arm_reach.agents import load_agent
+    try:
+        load_agent(path)
+    except (ValueError, OSError, EOFError):
+        return False
+    return True
 
 
 def export(comparison: Path, condition: str, out: Path, member: str | None = None) -> dict:

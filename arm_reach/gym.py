@@ -102,8 +102,8 @@ class ArmReachEnv(gymnasium.Env):
             xyz = xyz.ravel()
             if xyz.shape not in ((2,), (3,)) or not np.isfinite(xyz).all():
                 raise ValueError(expected)
-        if isinstance(max_steps, float) and not np.isfinite(max_steps):  # (JSON: 'NaN')
-            raise ValueError(f"max_steps: must be an integer >= 1, got {max_steps!r}")
+        if isinstance(max_steps, float | np.floating) and not np.isfinite(max_steps):
+            raise ValueError(f"max_steps: must be an integer >= 1, got {float(max_steps)}")
         overrides = [f"env.{k}={json.dumps(v.item() if isinstance(v, np.generic) else v)}"
                      for k, v in (("arm", None if arm is None else os.fspath(arm)),
                                   ("max_steps", max_steps)) if v is not None]

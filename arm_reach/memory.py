@@ -42,17 +42,22 @@ class MemoryBank:
                               f"({e})") from None
 
     @staticmethod
+    def layout(obs_dim: int, action_dim: int) -> dict[str, tuple[tuple[int, ...], type]]:
+        """Each stored field's shape per transition, and its dtype."""
+        return {"obs": ((obs_dim,), np.float32), "action": ((action_dim,), np.float32),
+                "reward": ((), np.float32), "next_obs": ((obs_dim,), np.float32),
+                "terminal": ((), np.float32),
+                "distance": ((), np.float64)}  # exact: relabelling compares
+
+    @staticmethod
     def transition_bytes(obs_dim: int, action_dim: int) -> int:
-        """Bytes one stored transition takes (the arrays `_allocate` makes)."""
-        return 4 * (2 * obs_dim + action_dim + 2) + 8
+        """Bytes one stored transition takes."""
+        return sum(int(np.prod(shape)) * np.dtype(dtype).itemsize
+                   for shape, dtype in MemoryBank.layout(obs_dim, action_dim).values())
 
     def _allocate(self, members: int, capacity: int, obs_dim: int, action_dim: int) -> None:
-        self.obs = np.zeros((members, capacity, obs_dim), np.float32)
-        self.action = np.zeros((members, capacity, action_dim), np.float32)
-        self.reward = np.zeros((members, capacity), np.float32)
-        self.next_obs = np.zeros((members, capacity, obs_dim), np.float32)
-        self.terminal = np.zeros((members, capacity), np.float32)
-        self.distance = np.zeros((members, capacity), np.float64)  # exact: relabelling compares
+        for name, (shape, dtype) in self.layout(obs_dim, action_dim).items():
+            setattr(self, name, np.zeros((members, capacity, *shape), dtype))
         self.pos = np.zeros(members, np.int64)  # next slot to write, per member
         self.size = np.zeros(members, np.int64)  # filled slots, per member
 

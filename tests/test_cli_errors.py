@@ -178,8 +178,10 @@ CASES = [  # (argv, exit code, what the message must name)
      "memory.capacity: 1 run x 2 replay memories of 100,000,000,000,000 transitions need"),
     (["compare", "smoke", "--seeds", "1000000000", "--out", "{tmp}/cmp"], 2,
      "--seeds: must be 1..10,000 (runs per condition), got 1000000000"),
-    (["compare", "smoke", "--out", "{tmp}/cmp", "--lockstep", "--set", "memory.capacity=3e8"], 2,
-     "memory.capacity: 6 runs at once x 2 replay memories of 300,000,000 transitions need"),
+    (["compare", "smoke", "--out", "{tmp}/cmp", "--lockstep", "--set", "memory.capacity=1e11"],
+     2, "memory.capacity: 6 runs at once x 2 replay memories of 100,000,000,000 transitions"),
+    (["compare", "smoke", "--out", "{tmp}/cmp", "--workers", "2", "--set",
+      "memory.capacity=1e11"], 2, "memory.capacity: 2 runs at once x 2 replay memories"),
     (["train", "smoke", "--out", "{tmp}/run", "--set", "env.arm={in}/bad.xml"], 2,
      "env.arm: {in}/bad.xml: not a valid MJCF model (XML parse error"),
     (["compare", "smoke", "--out", "{tmp}/cmp", "--set", "env.arm={in}/bad.xml"], 2,
@@ -689,5 +691,56 @@ def test_an_unstable_simulation_stops_in_one_line_and_leaves_nothing(tmp_path, c
     assert "the simulation went unstable" in err and "mjWARN_BADQACC" in err, err
     if argv[0] == "compare":
         assert "baseline_seed0: the simulation went unstable" in err  # the member, by name
-    assert "left as it was found" in err
+    assert ("left as it was found" if argv[0] == "train" else "nothing was kept") in err
     assert files(tmp_path) == before and not out.exists()
+
+
+def test_an_unstable_run_says_one_line_on_the_real_stderr(tmp_path):
+    """As a user's shell shows it: MuJoCo's own warning (logged through absl) is not printed
+    beside the error that quotes it (pytest's log capture would hide it in-process)."""
+    arm = _unstable_arm(tmp_path)
+    proc = subprocess.run([sys.executable, "-m", "arm_reach.cli", "train", "smoke", "--out",
+                           str(tmp_path / "run"), "-q", "--set", f"env.arm={arm}"],
+                          env={**os.environ, "MUJOCO_GL": "disable"}, capture_output=True,
+                          text=True, timeout=300)
+    assert proc.returncode == 3, proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+    assert "mjWARN_BADQACC" in proc.stderr and not (tmp_path / "run").exists()
+
+
+def test_ray_addresses_are_checked_and_named_by_where_they_came_from(monkeypatch):
+    from arm_reach import distributed
+    monkeypatch.setenv("RAY_ADDRESS", "bogus")
+    with pytest.raises(ValueError, match="^RAY_ADDRESS: expected HOST:PORT, got 'bogus'"):
+        distributed.cluster_address(None)
+    with pytest.raises(ValueError, match=r"^--address: the port must be 1\.\.65535, got 99999"):
+        distributed.cluster_address("localhost:99999")
+    # IPv6 in brackets reaches the probe (nothing listens on port 1)
+    with pytest.raises(ValueError, match=r"^--address \[::1\]:1: no Ray cluster answers there"):
+        distributed.cluster_address("[::1]:1")
+
+
+def test_compare_on_ray_without_ray_makes_no_folder(tmp_path, monkeypatch, capsys):
+    monkeypatch.setitem(sys.modules, "ray", None)  # as if not installed
+    out = tmp_path / "cmp"
+    assert main(["compare", "smoke", "--backend", "ray", "--address", "127.0.0.1:1", "--out",
+                 str(out), "-q"]) == 2
+    err = capsys.readouterr().err
+    assert "--backend ray needs Ray: pip install" in err and not out.exists()
+
+
+def test_an_unstable_member_beside_finished_stories_says_they_are_kept(tmp_path, capsys,
+                                                                     monkeypatch):
+    """A lockstep group of one worker runs in this process: MuJoCo "warns" from the moment
+    baseline_seed0 has finished a story on."""
+    from arm_reach.training import batched
+    out = tmp_path / "cmp"
+    counts = iter(range(10**6))
+    monkeypatch.setattr(batched._Arm, "warnings", lambda self: next(counts) if (
+        out / "baseline_seed0" / "stories.csv").exists() else 0)
+    assert main(["compare", "smoke", "--seeds", "2", "--conditions", "baseline", "--lockstep",
+                 "--workers", "1", "--out", str(out), "-q"]) == 3
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "the simulation went unstable" in err, err
+    assert "finished runs and stories are kept" in err, err
+    assert (out / "baseline_seed0" / "stories.csv").is_file()

@@ -279,6 +279,16 @@ def test_evaluate_refuses_an_agent_file_copied_into_a_run_from_another(runs, tmp
     assert not (tmp_path / "e.json").exists()
 
 
+def test_an_agent_kept_beside_a_config_of_the_users_is_not_taken_for_a_run(tmp_path, capsys):
+    """Only a run's folder (a finished story: stories.csv) is checked against its config."""
+    folder = tmp_path / "project"
+    folder.mkdir()
+    shutil.copy(AGENTS / "arm_2dof_simplification.pt", folder / "agent.pt")
+    (folder / "config.yaml").write_text("base: paper\nseed: 3\n")
+    from arm_reach.training.evaluate import open_agent
+    open_agent(folder / "agent.pt")  # no error
+
+
 def test_export_refuses_an_agent_file_of_another_run(comparison, tmp_path, capsys):
     member = comparison / "simplification_seed0"
     shutil.copy(AGENTS / "arm_6dof_simplification.pt", member / "agent.pt")

@@ -113,6 +113,7 @@ def one_line(e: pytest.ExceptionInfo) -> str:
     ({"targets": np.zeros((2, 3))}, ValueError, ["targets: allowed are 'train', 'test', got"]),
     ({"max_steps": float("nan")}, ValueError, ["max_steps: must be an integer >= 1, got nan"]),
     ({"max_steps": float("inf")}, ValueError, ["max_steps: must be an integer >= 1, got inf"]),
+    ({"max_steps": np.float32("nan")}, ValueError, ["max_steps: must be an integer >= 1, got nan"]),
 ])
 def test_bad_arguments_name_themselves_at_construction(kwargs, error, needles):
     with pytest.raises(error) as e:

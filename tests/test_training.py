@@ -365,6 +365,7 @@ def test_config_files_and_dicts_as_a_researcher_writes_them(tmp_path):
         with pytest.raises(TypeError, match=re.escape(needle)):
             load_config(*args)
     assert load_config("smoke", None) == load_config("smoke")
+    assert load_config("smoke", (s for s in ["seed=7"])).seed == 7  # a generator, read once
 
 
 def test_packaged_configs_compose():

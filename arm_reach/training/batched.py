@@ -21,6 +21,7 @@ from collections.abc import Callable
 
 import mujoco
 import numpy as np
+from dm_control.rl.control import PhysicsError
 
 from arm_reach.agents import DDPG
 from arm_reach.config import Config, ConfigError
@@ -131,6 +132,8 @@ def drive_batched(runs: list[Requests], learners: list[Learner], agent: DDPG,
     def send(i: int, reply) -> None:
         try:
             start(i, runs[i].send(reply))
+        except PhysicsError as e:  # dm_control's, in member i's evaluation or episode start
+            raise UnstableSimulationError(f"{UNSTABLE}: {e}", member=i) from None
         except StopIteration as stop:
             results[i], running[i] = stop.value, False
             if on_finish is not None:

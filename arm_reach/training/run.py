@@ -118,17 +118,18 @@ def story_order(config: Config, n_targets: int) -> np.ndarray:
     return order[: config.story.count or n_targets]
 
 
-def check_memory(config: Config, members: int = 1) -> None:
+def check_memory(config: Config, members: int = 1, replay: bool = True) -> None:
     """Refuse, before anything is allocated, what this machine's memory cannot hold for
     `members` runs of `config` (a lockstep group shares one agent): the networks
-    (`agent.hidden`), and the evaluation's environments, one per evaluated target (`layout`)."""
+    (`agent.hidden`), with `replay` the two replay memories (`memory.capacity`), and the
+    evaluation's environments, one per evaluated target (`layout`)."""
     env = make_env(config.env.arm, seed=0, config=config.env)
     obs_dim, action_dim = env.observation_spec()["observation"].shape[0], env.action_spec().shape[0]
     check_fits_memory(obs_dim, action_dim, config.agent, members)
     total, ev = physical_memory(), config.evaluation
     cap = config.memory.capacity
     memories = 2 * members * cap * MemoryBank.transition_bytes(obs_dim, action_dim)
-    if total is not None and memories > total:  # numpy would take it, and fail hours later
+    if replay and total is not None and memories > total:  # numpy takes it, fails hours later
         most = total // (2 * members * MemoryBank.transition_bytes(obs_dim, action_dim))
         runs = f"{members} runs at once" if members > 1 else "1 run"
         raise ConfigError(f"memory.capacity: {runs} x 2 replay memories of {cap:,} "
@@ -277,8 +278,9 @@ def check_agent_of_run(agent_file: Path, agent_config: Config) -> None:
     agent_file = Path(agent_file)
     run_dir = agent_file.parent.parent if agent_file.parent.name == "checkpoints" else (
         agent_file.parent if agent_file.name == "agent.pt" else None)
-    if run_dir is None or not (run_dir / "config.yaml").is_file():
-        return
+    if run_dir is None or not (run_dir / "config.yaml").is_file() or not any(
+            (run_dir / f).is_file() for f in ("stories.csv", "checkpoint.pt")):
+        return  # not a run's folder: an agent kept beside a config of the user's
     changed = {k: v for k, v in differences(agent_config, load_run_config(run_dir)).items()
                if k not in HOW_RUN | {"story.count"}}  # (a count a resume may extend)
     if changed:
