@@ -181,6 +181,13 @@ def steps_done(out: Path, names: list[str]) -> int:
     return total
 
 
+def run_order(todo: list[Member], out: Path) -> list[Member]:
+    """The order members start in, one a worker: those begun first (their finished stories
+    wait on them), then seed by seed, so that the conditions of a seed run side by side and a
+    comparison stopped early holds matched pairs."""
+    return sorted(todo, key=lambda m: (m.status(out) != "resume", m.config.seed))
+
+
 def deal(todo: list[Member], out: Path, groups: int) -> list[list[Member]]:
     """The members dealt into at most `groups` lockstep groups with about the same number of
     stories left in each (the longest first, each to the group with the fewest so far), so
@@ -221,7 +228,7 @@ def run_local(todo: list[Member], out: Path, workers: int,
     if lockstep:
         tasks = [(run_group, g) for g in deal(todo, out, workers)]
     else:
-        tasks = [(run_member, m) for m in todo]
+        tasks = [(run_member, m) for m in run_order(todo, out)]
     made = [out / m.name for m in todo if not (out / m.name).exists()]
     ctx = mp.get_context("spawn")
     absl = logging.getLogger("absl").level  # the workers log MuJoCo's warnings as we would

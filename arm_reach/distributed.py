@@ -122,7 +122,8 @@ def run_ray(todo: list, out: Path, address: str | None,
     try:
         task = ray.remote(num_cpus=1)(train_packed)
         refs = {}
-        for m in todo:
+        from arm_reach.compare import run_order
+        for m in run_order(todo, out):  # (Ray starts them in about this order)
             partial = _pack(out / m.name) if m.status(out) == "resume" else None
             refs[task.remote(to_dict(m.config), partial)] = m
         done, failed = 0, []

@@ -126,6 +126,20 @@ def test_compare_refuses_bad_arguments(capsys, tmp_path):
         members("smoke", 1, ["baseline"], ["agent.bogus=1"])
 
 
+def test_members_start_begun_first_then_seed_by_seed(tmp_path):
+    """One a worker: the conditions of a seed side by side, so that a comparison stopped
+    early holds matched pairs; a member already begun goes first."""
+    from arm_reach.compare import run_order
+    todo = members("smoke", 3, ["baseline", "simplification"])
+    assert [m.name for m in run_order(todo, tmp_path)] == [
+        "baseline_seed0", "simplification_seed0", "baseline_seed1", "simplification_seed1",
+        "baseline_seed2", "simplification_seed2"]
+    (tmp_path / "simplification_seed2").mkdir()
+    (tmp_path / "simplification_seed2" / "config.yaml").write_text("seed: 2\n")
+    assert [m.name for m in run_order(todo, tmp_path)][:2] == ["simplification_seed2",
+                                                               "baseline_seed0"]
+
+
 def test_ray_backend_without_ray_says_how_to_install(monkeypatch, tmp_path):
     from arm_reach import distributed
     monkeypatch.setitem(sys.modules, "ray", None)  # import ray -> ImportError
