@@ -147,13 +147,10 @@ def run_member(member: Member, out: Path) -> str:
     status = member.status(out)
     stop = stop_asked(out)
     if status != "done" and not stop():  # a member still waiting when a stop came: not begun
-        made = not (out / member.name).exists()
         try:
             train(member.config, out / member.name, resume=status == "resume", stop=stop)
         except TrainingDiverged as e:  # said with the member's name: it reaches compare's user
-            if made:
-                drop_unbegun(out / member.name)
-            raise type(e)(f"{member.name}: {e}") from None
+            raise type(e)(f"{member.name}: {e}") from None  # (run_local drops its folder)
     return member.name
 
 

@@ -372,14 +372,19 @@ def _check(f: dataclasses.Field, value: Any, key: str) -> None:
             raise ConfigError(f"{key}: must be {allowed}, got {show(v)}")
 
 
-def _known_keys(cls: type, data: dict, prefix: str = "") -> None:
-    """Every key of `data`, at every level, is one of `cls`'s, or one `ConfigError` naming it
-    (only the keys: a file in a `base:` chain is checked alone for them)."""
+def _check_keys(cls: type, keys, prefix: str = "") -> None:
+    """Every key is one of `cls`'s fields, or one `ConfigError` naming it."""
     fields = {f.name for f in dataclasses.fields(cls)}
-    unknown = sorted(str(k) for k in set(data) - fields)
+    unknown = sorted(str(k) for k in set(keys) - fields)
     if unknown:
         raise ConfigError(f"{prefix}{show(unknown[0])[1:-1]}: unknown key; allowed under "
                           f"{prefix.rstrip('.') or 'the top level'} are {sorted(fields)}")
+
+
+def _known_keys(cls: type, data: dict, prefix: str = "") -> None:
+    """`_check_keys` at every level of `data` (only the keys: a file in a `base:` chain is
+    checked alone for them)."""
+    _check_keys(cls, data, prefix)
     hints = typing.get_type_hints(cls)
     for name, value in data.items():
         if dataclasses.is_dataclass(hints[name]) and isinstance(value, dict):
@@ -389,7 +394,7 @@ def _known_keys(cls: type, data: dict, prefix: str = "") -> None:
 def _build(cls: type, data: dict, prefix: str = "") -> Any:
     hints = typing.get_type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls)}
-    _known_keys(cls, {k: None for k in data}, prefix)
+    _check_keys(cls, data, prefix)
     kwargs = {}
     for name, value in data.items():
         key = prefix + name
@@ -486,10 +491,7 @@ def parse_override(text: str) -> dict:
 
 def load_config(source: str | Path | dict | None = None, overrides: list[str] = ()) -> Config:
     """Build a checked `Config` from a YAML path / packaged name / dict, then `--set` overrides."""
-    if overrides is None:
-        overrides = ()
-    if not isinstance(overrides, str):
-        overrides = list(overrides)  # (a generator is read once)
+    overrides = overrides if isinstance(overrides, str) else list(overrides or ())  # (once)
     if isinstance(overrides, str) or not all(isinstance(o, str) for o in overrides):
         raise TypeError(f"overrides: a list of 'key.sub=value' strings, got "
                         f"{type(overrides).__name__} {show(overrides)}")

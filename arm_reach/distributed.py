@@ -65,11 +65,16 @@ def train_packed(config_dict: dict, partial: bytes | None) -> bytes:
 PROBE_TIMEOUT_S = 5.0
 
 
+def address_flag(address: str | None) -> str:
+    """Where the cluster's address comes from, for messages: --address, else RAY_ADDRESS."""
+    return "--address" if address else "RAY_ADDRESS"
+
+
 def cluster_address(address: str | None) -> str:
     """The cluster the user named (--address, else RAY_ADDRESS), checked to answer on TCP
     within seconds: Ray's own client retries an unreachable address for many minutes. Ray's
     local cluster file (a cluster started earlier, maybe long gone) is never taken as one."""
-    flag = "--address" if address else "RAY_ADDRESS"
+    flag = address_flag(address)
     address = address or os.environ.get("RAY_ADDRESS")
     if not address or address == "auto":
         raise ValueError("--address: --backend ray needs the address of a running cluster "
@@ -109,7 +114,7 @@ def run_ray(todo: list, out: Path, address: str | None,
     from arm_reach.config import to_dict
 
     handler = signal.getsignal(signal.SIGTERM)
-    flag = "--address" if address else "RAY_ADDRESS"
+    flag = address_flag(address)
     address = cluster_address(address)
     try:
         ray.init(address=address, log_to_driver=False, logging_level=logging.WARNING)

@@ -133,9 +133,9 @@ def render_traces(physics, traces: list[EpisodeTrace], path: Path, size: int = 4
 
     model, data = physics.model.ptr, physics.data.ptr
     check_camera(model, camera)
+    check_frame_skip(frame_skip)
     renderer = make_renderer(model, size)
     target_site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "target")
-    check_frame_skip(frame_skip)
     fps = 1.0 / (control_timestep * frame_skip)
     hold = int(round(hold_s * fps))
     frames = 0

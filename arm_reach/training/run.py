@@ -127,10 +127,11 @@ def check_memory(config: Config, members: int = 1, replay: bool = True) -> None:
     obs_dim, action_dim = env.observation_spec()["observation"].shape[0], env.action_spec().shape[0]
     check_fits_memory(obs_dim, action_dim, config.agent, members)
     total, ev = physical_memory(), config.evaluation
-    cap = config.memory.capacity
-    memories = 2 * members * cap * MemoryBank.transition_bytes(obs_dim, action_dim)
+    cap, per_slot = config.memory.capacity, 2 * members * MemoryBank.transition_bytes(
+        obs_dim, action_dim)  # two memories a run
+    memories = cap * per_slot
     if replay and total is not None and memories > total:  # numpy takes it, fails hours later
-        most = total // (2 * members * MemoryBank.transition_bytes(obs_dim, action_dim))
+        most = total // per_slot
         runs = f"{members} runs at once" if members > 1 else "1 run"
         raise ConfigError(f"memory.capacity: {runs} x 2 replay memories of {cap:,} "
                           f"transitions need {memories / 2**30:,.1f} GiB, more than this "
