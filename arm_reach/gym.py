@@ -75,8 +75,11 @@ class ArmReachEnv(gymnasium.Env):
         if _disabled(_gl_backend()):
             self.metadata = {**self.metadata, "render_modes": []}
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode: allowed here are {self.metadata['render_modes']} "
-                             f"(MUJOCO_GL={_gl_backend()}), got {render_mode!r}")
+            allowed = ("allowed are None and 'rgb_array'" if self.metadata["render_modes"] else
+                       f"no mode renders with MUJOCO_GL={_gl_backend()}: 'rgb_array' (and "
+                       "'human', which gymnasium.make builds on it) needs OpenGL "
+                       "(MUJOCO_GL=egl); allowed here is None")
+            raise ValueError(f"render_mode: {allowed}, got {_show(render_mode)}")
         if arm is not None:
             if not isinstance(arm, (str, os.PathLike)):
                 raise TypeError(f"arm: expected an arm name (e.g. 'arm_2dof') or a path to an "

@@ -114,6 +114,13 @@ def one_line(e: pytest.ExceptionInfo) -> str:
     ({"max_steps": float("nan")}, ValueError, ["max_steps: must be an integer >= 1, got nan"]),
     ({"max_steps": float("inf")}, ValueError, ["max_steps: must be an integer >= 1, got inf"]),
     ({"max_steps": np.float32("nan")}, ValueError, ["max_steps: must be an integer >= 1, got nan"]),
+    # the suite runs with MUJOCO_GL=disable (conftest): no mode renders, and the error says why
+    # gymnasium.make turns 'human' into 'rgb_array' under its HumanRendering wrapper
+    ({"render_mode": "human"}, ValueError,
+     ["render_mode: no mode renders with MUJOCO_GL=disable", "'human', which gymnasium.make",
+      "needs OpenGL (MUJOCO_GL=egl); allowed here is None, got 'rgb_array'"]),
+    ({"render_mode": "rgb_array"}, ValueError, ["allowed here is None, got 'rgb_array'"]),
+    ({"render_mode": "rgb"}, ValueError, ["allowed here is None, got 'rgb'"]),
 ])
 def test_bad_arguments_name_themselves_at_construction(kwargs, error, needles):
     with pytest.raises(error) as e:

@@ -84,6 +84,32 @@ print(json.dumps(areas))
 
 
 @needs_egl
+def test_gymnasium_face_renders_rgb_array_frames_and_names_its_one_mode():
+    res = run_py("""
+import json, gymnasium as gym, numpy as np
+import arm_reach.gym
+env = gym.make("ArmReach-v0", render_mode="rgb_array", target=[0.0, -0.15])
+env.reset(seed=0)
+first = env.render()
+for _ in range(20):
+    env.step(np.ones(2, np.float32))
+later = env.render()
+env.close()
+try:  # gymnasium.make would wrap 'human' around 'rgb_array'; the class itself refuses it
+    arm_reach.gym.ArmReachEnv(render_mode="human")
+    refused = ""
+except ValueError as e:
+    refused = str(e)
+print(json.dumps({"shape": first.shape, "dtype": str(first.dtype),
+                  "colours": int(len(np.unique(first.reshape(-1, 3), axis=0))),
+                  "moved": float(np.abs(first.astype(int) - later).mean()), "refused": refused}))
+""")
+    assert res["shape"] == [480, 480, 3] and res["dtype"] == "uint8"
+    assert res["colours"] > 10 and res["moved"] > 0  # a scene, and the arm moved in it
+    assert res["refused"] == "render_mode: allowed are None and 'rgb_array', got 'human'"
+
+
+@needs_egl
 def test_recorded_training_episode_renders_one_frame_per_step(smoke_run, tmp_path):
     res = run_py(f"""
 import json
