@@ -127,8 +127,8 @@ def check_memory(config: Config, members: int = 1, replay: bool = True) -> None:
     obs_dim, action_dim = env.observation_spec()["observation"].shape[0], env.action_spec().shape[0]
     check_fits_memory(obs_dim, action_dim, config.agent, members)
     total, ev = physical_memory(), config.evaluation
-    cap, per_slot = config.memory.capacity, 2 * members * MemoryBank.transition_bytes(
-        obs_dim, action_dim)  # two memories a run
+    cap = config.memory.capacity
+    per_slot = 2 * members * MemoryBank.transition_bytes(obs_dim, action_dim)  # 2 memories a run
     memories = cap * per_slot
     if replay and total is not None and memories > total:  # numpy takes it, fails hours later
         most = total // per_slot
