@@ -201,7 +201,9 @@ class MemoryConfig:
 
 @dataclass(frozen=True)
 class AgentConfig:
-    hidden: tuple[int, ...] = _f((400,), "hidden layer widths of actor and critic", lo=1)
+    hidden: tuple[int, ...] = _f((400, 400), "hidden layer widths of actor and critic ([400, 400]: "
+                                 "SPEC section 7, chosen on the quick protocol; [400]: the "
+                                 "paper's literal reading, configs/paper-shallow.yaml)", lo=1)
     actor_lr: float = _f(1e-4, "Adam learning rate of the actor", lo=0, lo_open=True)
     critic_lr: float = _f(2e-4, "Adam learning rate of the critic", lo=0, lo_open=True)
     gamma: float = _f(0.99, "discount factor", lo=0, hi=1)

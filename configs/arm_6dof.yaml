@@ -20,3 +20,5 @@ curriculum:
   s_max: 0.1
   delta_plus: 0.01
   delta_minus: 0.005
+agent:
+  hidden: [400]        # the network this arm was measured with (docs/RESULTS.md, session 10)

@@ -23,7 +23,8 @@ story:
 memory:
   capacity: 1000000
 agent:
-  hidden: [400]
+  hidden: [400, 400]   # SPEC section 7, chosen on the quick protocol (docs/RESULTS.md, session 15);
+                       # paper-shallow.yaml has [400]
   actor_lr: 0.0001
   critic_lr: 0.0002
   gamma: 0.99

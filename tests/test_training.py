@@ -372,7 +372,9 @@ def test_packaged_configs_compose():
     paper, base = load_config("paper"), load_config("baseline")
     assert base.curriculum.condition == "baseline"
     assert base.agent == paper.agent and base.story == paper.story
-    assert load_config("paper-deep").agent.hidden == (400, 400)
+    assert paper.agent.hidden == (400, 400)  # SPEC section 7, chosen on the quick protocol
+    assert load_config("paper-shallow").agent.hidden == (400,)
+    assert load_config("arm_6dof").agent.hidden == (400,)  # what the 6-DoF arm was measured on
     for name in ("quick", "smoke"):
         load_config(name)
     six, quick6 = load_config("arm_6dof"), load_config("quick_6dof")
