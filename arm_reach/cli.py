@@ -329,7 +329,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--out", help="run directory (default: runs/ARM_CONDITION_seedN)")
     t.add_argument("--seed", type=int, help="the run's seed (overrides the config)")
     t.add_argument("--set", action="append", metavar="KEY.SUB=VALUE",
-                   help="override a config value, e.g. --set agent.hidden=[400,400] (repeatable)")
+                   help="override a config value, e.g. --set agent.hidden=[400] (repeatable)")
     t.add_argument("--resume", metavar="RUN_DIR",
                    help="continue a killed run from its last story checkpoint")
     t.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
@@ -367,7 +367,9 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--lockstep", action="store_true",
                    help="train the members in lockstep, --workers groups of them, each group "
                    "in one process with one batched network (members must share agent.*, env.* "
-                   "and memory.*); the fastest way to run many members on one machine")
+                   "and memory.*); the fastest way to run many members with one hidden layer "
+                   "on one machine (with two, run them without it: docs/PERFORMANCE.md, "
+                   "session 13)")
     c.add_argument("--out", default="runs/compare", help="output folder (default runs/compare)")
     c.add_argument("--set", action="append", metavar="KEY.SUB=VALUE",
                    help="override a config value for every member (repeatable)")

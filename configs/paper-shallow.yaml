@@ -1,5 +1,5 @@
 # The paper's protocol with one hidden layer of 400: the paper's literal reading and the
-# default until session 14. The full protocol, the shipped agents and most of docs/RESULTS.md
+# default through session 14. The full protocol, the shipped agents and most of docs/RESULTS.md
 # ran on it.
 base: paper.yaml
 agent:
