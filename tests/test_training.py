@@ -171,16 +171,22 @@ def test_progress_json_says_how_far_the_story_in_progress_got(tmp_path, monkeypa
     assert seen and all(seen)
 
 
-@pytest.mark.parametrize("update", ["torch", "native"])
-def test_same_seed_same_run(tmp_path, update):
-    config = load_config("smoke", [f"agent.update={update}"])
+# two hidden layers, as the default network has: auto takes the torch update there
+UPDATES = [("torch", "[16]"), ("native", "[16]"), ("auto", "[16, 16]")]
+
+
+@pytest.mark.parametrize("update,hidden", UPDATES)
+def test_same_seed_same_run(tmp_path, update, hidden):
+    config = load_config("smoke", [f"agent.update={update}", f"agent.hidden={hidden}"])
     a, b = train(config, tmp_path / "a"), train(config, tmp_path / "b")
     assert without_wall(read_csv(a / "stories.csv")) == without_wall(read_csv(b / "stories.csv"))
     assert (a / "episodes.csv").read_text() == (b / "episodes.csv").read_text()
     wa = torch.load(a / "agent.pt", weights_only=False)["agent"]["actor"]
     wb = torch.load(b / "agent.pt", weights_only=False)["agent"]["actor"]
     assert all(torch.equal(x, y) for x, y in zip(wa, wb))
-    c = train(load_config("smoke", ["seed=1", f"agent.update={update}"]), tmp_path / "c")
+    assert len(wa) == 2 * (len(config.agent.hidden) + 1)  # a weight and a bias per layer
+    c = train(load_config("smoke", ["seed=1", f"agent.update={update}", f"agent.hidden={hidden}"]),
+              tmp_path / "c")
     assert (a / "episodes.csv").read_text() != (c / "episodes.csv").read_text()
 
 
@@ -235,9 +241,9 @@ def test_relabelled_batches_score_every_transition_at_one_size(tmp_path, monkeyp
     assert all(one_size) == relabel
 
 
-@pytest.mark.parametrize("update", ["torch", "native"])
-def test_resume_after_sigkill_gives_the_same_run(tmp_path, update):
-    overrides = ["story.count=4", f"agent.update={update}"]
+@pytest.mark.parametrize("update,hidden", UPDATES)
+def test_resume_after_sigkill_gives_the_same_run(tmp_path, update, hidden):
+    overrides = ["story.count=4", f"agent.update={update}", f"agent.hidden={hidden}"]
     ref = train(load_config("smoke", overrides), tmp_path / "ref")
     run = tmp_path / "killed"
     env = {**os.environ, "MUJOCO_GL": "disable"}
