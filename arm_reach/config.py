@@ -412,6 +412,10 @@ def _merge(base: dict, over: dict) -> dict:
     return out
 
 
+RETIRED = {"paper-deep": " (retired: paper itself has its [400, 400] now, and paper-shallow "
+                        "has [400])"}
+
+
 def resolve_config_path(name: str | Path) -> Path:
     """A path to a YAML file, or the name of a packaged config ("paper", "smoke")."""
     path = Path(name)
@@ -423,7 +427,9 @@ def resolve_config_path(name: str | Path) -> Path:
     if path.is_dir():
         raise ConfigError(f"config {show(str(name))}: a folder, where a YAML file belongs")
     names = sorted(p.stem for p in data_dir("configs").glob("*.yaml"))
-    raise ConfigError(f"config {show(str(name))}: no such file; packaged configs are {names}")
+    gone = RETIRED.get(path.stem, "") if len(path.parts) == 1 else ""
+    raise ConfigError(f"config {show(str(name))}: no such file{gone}; packaged configs are "
+                      f"{names}")
 
 
 def _load_yaml(path: Path, seen: tuple[Path, ...] = ()) -> dict:

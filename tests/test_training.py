@@ -14,7 +14,7 @@ import yaml
 from conftest import assert_same_agent
 
 from arm_reach.cli import main
-from arm_reach.config import dump_config, load_config
+from arm_reach.config import ConfigError, dump_config, load_config
 from arm_reach.io import read_csv
 from arm_reach.training import stories
 from arm_reach.training.run import build_learner, train
@@ -380,6 +380,9 @@ def test_packaged_configs_compose():
     assert base.agent == paper.agent and base.story == paper.story
     assert paper.agent.hidden == (400, 400)  # SPEC section 7, chosen on the quick protocol
     assert load_config("paper-shallow").agent.hidden == (400,)
+    with pytest.raises(ConfigError, match=r"'paper-deep': no such file \(retired: paper itself "
+                       r"has its \[400, 400\] now, and paper-shallow has \[400\]\)"):
+        load_config("paper-deep")  # a name from older commands says where it went
     assert load_config("arm_6dof").agent.hidden == (400,)  # what the 6-DoF arm was measured on
     for name in ("quick", "smoke"):
         load_config(name)
