@@ -348,3 +348,13 @@ def test_a_stop_leaves_waiting_members_unbegun(tmp_path, capsys):
     (out / STOP).touch()
     assert run_member(todo[0], out) == todo[0].name
     assert not (out / todo[0].name).exists()
+
+
+@pytest.mark.parametrize("hidden,said", [("[8, 8]", True), ("[8]", False)])
+def test_lockstep_with_deep_networks_says_that_it_is_the_slower_way(tmp_path, caplog, monkeypatch,
+                                                                    hidden, said):
+    from arm_reach import compare as cmp
+    monkeypatch.setattr(cmp, "_run", lambda *a: None)  # what is said before any training
+    todo = members("smoke", 1, ["baseline"], [f"agent.hidden={hidden}"])
+    cmp.compare(todo, tmp_path / "cmp", workers=1, lockstep=True)
+    assert ("--lockstep with 2 hidden layers: a group is hardly faster" in caplog.text) is said
