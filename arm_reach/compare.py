@@ -302,12 +302,12 @@ def compare(todo: list[Member], out: Path, workers: int = 2, backend: str = "loc
         for m in left:  # an arm that cannot be loaded, a target too large, or runs that the
             check_memory(m.config, at_once, replay=backend != "ray")  # memory can't hold
             check_sizes(m.config)
-        if lockstep and len(todo[0].config.agent.hidden) > 1:
+        layers = len(todo[0].config.agent.hidden)  # a lockstep group shares agent.*
+        if lockstep and layers > 1:
             log.warning("--lockstep with %d hidden layers: a group is hardly faster than its "
                         "members run one by one, and each story takes as many times longer as "
                         "the group has members (docs/PERFORMANCE.md, session 13); without "
-                        "--lockstep, --workers runs that many members at a time",
-                        len(todo[0].config.agent.hidden))
+                        "--lockstep, --workers runs that many members at a time", layers)
     made = not out.exists()
     out.mkdir(parents=True, exist_ok=True)
     try:

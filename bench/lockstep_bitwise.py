@@ -33,9 +33,11 @@ def main() -> None:
     cfg = AgentConfig(hidden=hidden, compile=not args.eager, update="torch")
     group, alone = DDPG(7, 2, cfg, seed=list(range(m))), DDPG(7, 2, cfg, seed=[0])
     rng = np.random.default_rng(0)
+
+    def draw(*shape):
+        return rng.standard_normal((m, 64, *shape)).astype(np.float32)
+
     for step in range(1, args.updates + 1):
-        def draw(*shape):
-            return rng.standard_normal((m, 64, *shape)).astype(np.float32)
         batch = Batch(draw(7), np.tanh(draw(2)), draw(), draw(7),
                       (rng.random((m, 64)) < 0.1).astype(np.float32))
         group.update(batch, np.array([True, *(rng.random(m - 1) < 0.5)]))
