@@ -6,6 +6,8 @@ the state bit for bit.
 
 Run it on a commit before 277dab3: from that commit on the C update flushes subnormals itself,
 whatever the caller's mode, and the two runs are the same run (docs/PERFORMANCE.md, session 6).
+The torch update flushes too since session 16; `bench/same_update.py` compares it with an
+earlier commit's.
 
     MUJOCO_GL=disable python bench/flush_check.py DIR CONDITION [--updates 20000]
 """

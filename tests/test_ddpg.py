@@ -3,6 +3,7 @@ import pytest
 import torch
 
 from arm_reach.agents import DDPG, NonFiniteLossError, load_agent, losses
+from arm_reach.agents.adam import AdamState, adam_step
 from arm_reach.agents.ddpg import save_agent
 from arm_reach.config import AgentConfig, Config
 from arm_reach.memory import Batch
@@ -139,6 +140,32 @@ def test_members_learn_independently():
             assert torch.equal(p[1:2], q)
     obs = rng.standard_normal((5, 7))
     np.testing.assert_array_equal(multi.member(1).act(obs), single.act(obs))
+
+
+@pytest.mark.parametrize("steps, bias1, bias2", [
+    (0.0, 1 - np.float32(0.9), 1 - np.float32(0.999)),  # the first step: t = 1
+    (99.0, None, None),  # t = 100: from the table (beta^t as the C library's powf gives it)
+    (2e5, 1.0, 1.0), (5e6, 1.0, 1.0)])  # past the table's end, beta^t is 0 in float32
+def test_adam_step_against_its_formula(steps, bias1, bias2):
+    """p -= lr m_hat / (sqrt(v_hat) + eps), per member, with t = steps + 1; a masked member is
+    left as it was, its step count too."""
+    rng = np.random.default_rng(7)
+    p = torch.tensor(rng.standard_normal((2, 3, 4)), dtype=torch.float32)
+    g = torch.tensor(rng.standard_normal((2, 3, 4)), dtype=torch.float32)
+    state = AdamState.zeros([p])
+    state.exp_avg[0].copy_(torch.tensor(rng.standard_normal((2, 3, 4))))
+    state.exp_avg_sq[0].copy_(torch.tensor(rng.random((2, 3, 4))))
+    state.steps.fill_(steps)
+    m0, v0, p0 = state.exp_avg[0].clone(), state.exp_avg_sq[0].clone(), p.clone()
+    adam_step([p], [g], state, torch.tensor([1.0, 0.0]), lr=1e-3)
+    t = steps + 1
+    if bias1 is None:
+        bias1, bias2 = 1 - 0.9 ** t, 1 - 0.999 ** t
+    m, v = 0.9 * m0[0] + 0.1 * g[0], 0.999 * v0[0] + 0.001 * g[0] ** 2
+    want = p0[0] - 1e-3 * (m / bias1) / ((v / bias2).sqrt() + 1e-8)
+    torch.testing.assert_close(p[0], want, rtol=1e-5, atol=1e-7)
+    assert torch.equal(p[1], p0[1]) and torch.equal(state.exp_avg[0][1], m0[1])
+    assert state.steps[:, 0].tolist() == [t, steps]
 
 
 def test_masked_members_do_not_change():

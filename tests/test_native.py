@@ -66,10 +66,10 @@ def test_a_masked_member_is_left_exactly_as_it_was():
     assert not torch.equal(before[0][0], after[0][0])
 
 
-def _dead_unit_with_subnormal_moments(update):
+def _dead_unit_with_subnormal_moments(update, compile_=False):
     """An agent whose actor's hidden unit 0 never fires (so its gradients are exactly zero),
     with that unit's Adam moments set to a subnormal value."""
-    agent = DDPG(8, 2, AgentConfig(hidden=(32,), compile=False, update=update), seed=0)
+    agent = DDPG(8, 2, AgentConfig(hidden=(32,), compile=compile_, update=update), seed=0)
     with torch.no_grad():
         agent.actor.biases[0][..., 0] = -1e6
         for moments in (agent.actor_opt.exp_avg, agent.actor_opt.exp_avg_sq):
@@ -77,23 +77,29 @@ def _dead_unit_with_subnormal_moments(update):
     return agent
 
 
-def test_subnormal_moments_are_flushed_and_the_callers_mode_is_restored():
-    """The C update reads and writes subnormals as zero (they cost a microcode assist each and
-    move no weight); the torch update keeps them, so the setting does make them; and the
-    caller's own arithmetic keeps its subnormals after the call."""
-    tiny = np.finfo(np.float32).tiny
+def _flushing():
+    return bool(np.float32(1e-39) * np.float32(0.5) == 0)
+
+
+@pytest.mark.parametrize("update, compile_", [("native", False), ("torch", False),
+                                              ("torch", True)])
+def test_subnormal_moments_are_flushed_and_the_callers_mode_is_restored(update, compile_):
+    """Every update reads and writes subnormals as zero (they cost a microcode assist each and
+    move no weight: docs/PERFORMANCE.md, sessions 6 and 16), and leaves the caller's mode as it
+    found it: subnormals kept in the caller's own arithmetic, or flushed if it flushed."""
     batch = _batch(np.random.default_rng(4), 1, 8, 2)
-    kept = _dead_unit_with_subnormal_moments("torch")
-    kept.update(batch)
-    flushed = _dead_unit_with_subnormal_moments("native")
-    flushed.update(batch)
-    for opt_kept, opt_flushed in ((kept.actor_opt.exp_avg, flushed.actor_opt.exp_avg),
-                                  (kept.actor_opt.exp_avg_sq, flushed.actor_opt.exp_avg_sq)):
-        k, f = opt_kept[0][..., 0], opt_flushed[0][..., 0]
-        assert bool(((k != 0) & (k.abs() < tiny)).all())  # torch: 0.9e-40 or 0.999e-40
-        assert bool((f == 0).all())
-    assert np.float32(1e-39) * np.float32(0.5) != 0
-    assert float(torch.tensor(1e-39) * 0.5) != 0
+    agent = _dead_unit_with_subnormal_moments(update, compile_)
+    assert not _flushing()
+    agent.update(batch)
+    for moments in (agent.actor_opt.exp_avg, agent.actor_opt.exp_avg_sq):
+        assert bool((moments[0][..., 0] == 0).all())  # kept, they would be 0.9e-40, 0.999e-40
+    assert not _flushing() and float(torch.tensor(1e-39) * 0.5) != 0
+    torch.set_flush_denormal(True)
+    try:
+        agent.update(batch)
+        assert _flushing()
+    finally:
+        torch.set_flush_denormal(False)
 
 
 def test_one_member_batches_without_a_member_axis():

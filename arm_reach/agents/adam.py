@@ -5,25 +5,76 @@ against an update written with torch.optim and autograd).
 
 Every member has its own moments and its own step counts, and a step may leave members out:
 a member whose mask is 0 keeps its parameters, moments and step counts exactly.
+
+The bias corrections' powers beta^t are read from a table of the C library's `powf` (which the
+C update calls, and the compiled update called per element before the table: two `powf` calls
+for every 8 parameters were a third of its Adam step, docs/PERFORMANCE.md, session 16). torch's
+own vectorised pow differs from `powf` in the last bit at some t, so the table keeps the
+arithmetic the compiled update always had.
 """
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
+import functools
 from typing import NamedTuple
 
+import numpy as np
 import torch
+
+BETAS = (0.9, 0.999)
+
+
+@functools.cache
+def _powf():
+    name = ctypes.util.find_library("m") or ctypes.util.find_library("c")
+    powf = getattr(ctypes.CDLL(name), "powf", None) if name else None
+    if powf is not None:
+        powf.restype, powf.argtypes = ctypes.c_float, [ctypes.c_float, ctypes.c_float]
+    return powf
+
+
+@functools.cache
+def _powers(base: float) -> np.ndarray:
+    """base^t in float32 for t = 0, 1, ... up to the first t where it is 0 (and stays 0, the
+    powers falling): 988 values for 0.9, 103,923 for 0.999. From the C library's `powf`, or,
+    where there is none to load, numpy's float32 power."""
+    powf, b = _powf(), np.float32(base)
+    if powf is None:
+        t = np.arange(1 + int(np.ceil(-150 * np.log(2) / np.log(base))), dtype=np.float32)
+        out = np.power(b, t)
+        return out[:int(np.argmax(out == 0)) + 1]
+    out, t = [], 0
+    while not out or out[-1] != 0:
+        out.append(powf(b, float(t)))
+        t += 1
+    return np.array(out, np.float32)
+
+
+@functools.cache
+def power_table(betas: tuple[float, float], device: str) -> torch.Tensor:
+    """(2, T): row i holds betas[i]^t for t = 0 .. T - 1 (zero past where it underflows)."""
+    rows = [_powers(b) for b in betas]
+    table = np.zeros((2, max(len(r) for r in rows)), np.float32)
+    for row, r in zip(table, rows):
+        row[:len(r)] = r
+    return torch.from_numpy(table).to(device)
 
 
 class AdamState(NamedTuple):
     exp_avg: list[torch.Tensor]
     exp_avg_sq: list[torch.Tensor]
     steps: torch.Tensor  # (M, number of parameter tensors), float
+    powers: torch.Tensor  # power_table(BETAS, device): not state, not saved
 
     @staticmethod
     def zeros(params: list[torch.Tensor]) -> AdamState:
+        device = params[0].device
         return AdamState([torch.zeros_like(p) for p in params],
                          [torch.zeros_like(p) for p in params],
-                         torch.zeros(params[0].shape[0], len(params), device=params[0].device))
+                         torch.zeros(params[0].shape[0], len(params), device=device),
+                         power_table(BETAS, str(device)))
 
     def state_dict(self, member: int | None = None) -> dict:
         """All members, or one member's state shaped as a one-member optimiser's."""
@@ -47,17 +98,19 @@ class AdamState(NamedTuple):
 
 
 def adam_step(params: list[torch.Tensor], grads: list[torch.Tensor], state: AdamState,
-              mask: torch.Tensor, lr: float, betas: tuple[float, float] = (0.9, 0.999),
-              eps: float = 1e-8) -> None:
-    """One Adam step, in place, for the members where `mask` (shape (M,), 0 or 1) is 1."""
-    beta1, beta2 = betas
+              mask: torch.Tensor, lr: float, eps: float = 1e-8) -> None:
+    """One Adam step (betas `BETAS`), in place, for the members where `mask` (shape (M,), 0 or
+    1) is 1."""
+    beta1, beta2 = BETAS
     state.steps.add_(mask.unsqueeze(1))
+    # beta^t for t = max(steps, 1) (a member never stepped has t = 0), from the table
+    t = state.steps.clamp(min=1.0, max=state.powers.shape[1] - 1).long()
+    bias1, bias2 = 1.0 - state.powers[0][t], 1.0 - state.powers[1][t]
     for j, (p, g, m, v) in enumerate(zip(params, grads, state.exp_avg, state.exp_avg_sq)):
         per_member = (-1,) + (1,) * (p.ndim - 1)
         on = mask.view(per_member)
-        t = state.steps[:, j].clamp(min=1.0).view(per_member)  # a member never stepped: t = 0
         m.lerp_(g, (1.0 - beta1) * on)
         v.mul_(1.0 - (1.0 - beta2) * on).addcmul_(g, g * on, value=1.0 - beta2)
-        step_size = on * lr / (1.0 - beta1 ** t)
-        denom = v.sqrt() / torch.sqrt(1.0 - beta2 ** t) + eps
+        step_size = on * lr / bias1[:, j].view(per_member)
+        denom = v.sqrt() / torch.sqrt(bias2[:, j]).view(per_member) + eps
         p.sub_(step_size * m / denom)

@@ -9,6 +9,7 @@ M = 1, just (B, ...). A checkpoint carries the config needed to rebuild it.
 from __future__ import annotations
 
 import math
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -77,6 +78,22 @@ def learn(actor: MLP, critic: MLP, actor_target: MLP, critic_target: MLP,
     for target, source in ((actor_target, actor), (critic_target, critic)):
         losses.soft_update(target.params(), source.params(), tau)
     return losses.critic_loss(q.squeeze(-1), y), losses.actor_loss(q_pi.squeeze(-1))
+
+
+@contextmanager
+def subnormals_flushed():
+    """Subnormal floats flushed to zero and read as zero on this thread while inside
+    (`torch.set_flush_denormal`: x86's FTZ and DAZ), the caller's mode restored after. A
+    trained [400, 400] critic's Adam moments are mostly subnormal (its dead units' moments
+    decay through that range), and each operation on one takes a microcode assist; such a
+    moment moves no weight (docs/PERFORMANCE.md, sessions 6 and 16). The C update flushes in
+    the same way itself. Other torch threads (agent.torch_threads > 1) keep their own mode."""
+    was = bool(np.float32(1e-39) * np.float32(0.5) == 0)
+    torch.set_flush_denormal(True)
+    try:
+        yield
+    finally:
+        torch.set_flush_denormal(was)
 
 
 def uses_native(config: AgentConfig) -> bool:
@@ -219,9 +236,11 @@ class DDPG:
         reward, terminal = (self._tensor(x, 1) for x in (batch.reward, batch.terminal))
         on = (self._all_on if mask is None else
               torch.as_tensor(np.asarray(mask, np.float32), device=self.device))
-        c_loss, a_loss = self._learn(self.actor, self.critic, self.actor_target,
-                                     self.critic_target, self.actor_opt, self.critic_opt,
-                                     obs, action, reward, next_obs, terminal, on, self.config)
+        with subnormals_flushed():
+            c_loss, a_loss = self._learn(self.actor, self.critic, self.actor_target,
+                                         self.critic_target, self.actor_opt, self.critic_opt,
+                                         obs, action, reward, next_obs, terminal, on,
+                                         self.config)
         checked = c_loss + a_loss if mask is None else (c_loss + a_loss)[on > 0]
         if not math.isfinite(float(checked.sum())):  # NaN and inf propagate
             raise NonFiniteLossError(f"non-finite loss (critic {c_loss.tolist()}, "
