@@ -52,8 +52,8 @@ def main() -> None:
     print(f"one update, hidden {hidden}, batch 64: {f / 1e6:.2f} MFLOP")
     shapes = [(64, 9, 400), (64, 400, 400), (9, 64, 400), (1024, 1024, 1024)]
     for m, k, n in shapes:
-        print(f"bmm {m}x{k} @ {k}x{n}: {rate(m, k, n) / 1e9:7.1f} GFLOP/s")
-    big = rate(1024, 1024, 1024)
+        big = rate(m, k, n)  # the last, 1024^3, is the large-matrix rate the floor uses
+        print(f"bmm {m}x{k} @ {k}x{n}: {big / 1e9:7.1f} GFLOP/s")
     print(f"floor at the large-matrix rate: {f / big * 1e6:.1f} us per update")
 
     from arm_reach.agents.ddpg import DDPG

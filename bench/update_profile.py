@@ -41,8 +41,8 @@ def main() -> None:
     if args.compiled:
         torch._inductor.config.cpp.enable_kernel_profile = True  # a profiler record per kernel
     states, batches = trained(args.run, m, hidden) if args.run else (None, random_batches(m))
-    agent = DDPG(batches[0].obs.shape[-1], 2, AgentConfig(hidden=hidden, update="torch",
-                                                          compile=args.compiled),
+    agent = DDPG(batches[0].obs.shape[-1], batches[0].action.shape[-1],
+                 AgentConfig(hidden=hidden, update="torch", compile=args.compiled),
                  seed=list(range(m)))
     for i, state in enumerate(states or []):
         agent.load_state_dict(state, member=i)

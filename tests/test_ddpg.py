@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 import torch
 
-from arm_reach.agents import DDPG, NonFiniteLossError, load_agent, losses
+from arm_reach.agents import DDPG, NonFiniteLossError, adam, load_agent, losses
 from arm_reach.agents.adam import AdamState, adam_step
 from arm_reach.agents.ddpg import save_agent
 from arm_reach.config import AgentConfig, Config
@@ -142,13 +142,10 @@ def test_members_learn_independently():
     np.testing.assert_array_equal(multi.member(1).act(obs), single.act(obs))
 
 
-@pytest.mark.parametrize("steps, bias1, bias2", [
-    (0.0, 1 - np.float32(0.9), 1 - np.float32(0.999)),  # the first step: t = 1
-    (99.0, None, None),  # t = 100: from the table (beta^t as the C library's powf gives it)
-    (2e5, 1.0, 1.0), (5e6, 1.0, 1.0)])  # past the table's end, beta^t is 0 in float32
-def test_adam_step_against_its_formula(steps, bias1, bias2):
+@pytest.mark.parametrize("steps", [0.0, 99.0, 2e5, 5e6])  # t = 1, 100, past the table's end
+def test_adam_step_against_its_formula(steps):
     """p -= lr m_hat / (sqrt(v_hat) + eps), per member, with t = steps + 1; a masked member is
-    left as it was, its step count too."""
+    left as it was, its moments and step count too."""
     rng = np.random.default_rng(7)
     p = torch.tensor(rng.standard_normal((2, 3, 4)), dtype=torch.float32)
     g = torch.tensor(rng.standard_normal((2, 3, 4)), dtype=torch.float32)
@@ -159,13 +156,37 @@ def test_adam_step_against_its_formula(steps, bias1, bias2):
     m0, v0, p0 = state.exp_avg[0].clone(), state.exp_avg_sq[0].clone(), p.clone()
     adam_step([p], [g], state, torch.tensor([1.0, 0.0]), lr=1e-3)
     t = steps + 1
-    if bias1 is None:
-        bias1, bias2 = 1 - 0.9 ** t, 1 - 0.999 ** t
     m, v = 0.9 * m0[0] + 0.1 * g[0], 0.999 * v0[0] + 0.001 * g[0] ** 2
-    want = p0[0] - 1e-3 * (m / bias1) / ((v / bias2).sqrt() + 1e-8)
+    want = p0[0] - 1e-3 * (m / (1 - 0.9 ** t)) / ((v / (1 - 0.999 ** t)).sqrt() + 1e-8)
     torch.testing.assert_close(p[0], want, rtol=1e-5, atol=1e-7)
     assert torch.equal(p[1], p0[1]) and torch.equal(state.exp_avg[0][1], m0[1])
+    assert torch.equal(state.exp_avg_sq[0][1], v0[1])
     assert state.steps[:, 0].tolist() == [t, steps]
+
+
+def test_adams_powers_are_the_c_librarys_powf_to_where_they_vanish(monkeypatch):
+    """Each row of the table is beta^t as the C library's powf gives it, bit for bit, up to
+    the first t where it is 0 in float32; without a C library to load, numpy's power fills
+    the same table (on this machine bit for bit, elsewhere to within its last bit)."""
+    powf = adam._powf()
+    assert powf is not None  # Linux and macOS have one
+    rows = [adam._powers(b) for b in adam.BETAS]
+    table = adam.power_table(adam.BETAS, "cpu")
+    for beta, row, trow in zip(adam.BETAS, rows, table.numpy()):
+        assert row[-1] == 0 and row[-2] > 0 and powf(np.float32(beta), float(len(row))) == 0
+        assert (np.diff(row) <= 0).all()  # never rising: 0 once, 0 from there on
+        assert not trow[len(row):].any() and np.array_equal(trow[:len(row)], row)
+        for t in (0, 1, 31, 168, len(row) // 2, len(row) - 2):
+            assert row[t] == powf(np.float32(beta), float(t))
+    assert table.shape == (2, max(len(r) for r in rows)) == (2, 103_923)
+    monkeypatch.setattr(adam, "_powf", lambda: None)
+    adam._powers.cache_clear()
+    try:
+        for beta, row in zip(adam.BETAS, rows):
+            np.testing.assert_allclose(adam._powers(beta)[:-2], row[:len(row) - 2], rtol=2e-7)
+            assert adam._powers(beta)[-1] == 0
+    finally:
+        adam._powers.cache_clear()
 
 
 def test_masked_members_do_not_change():

@@ -8,7 +8,8 @@ import torch
 
 from arm_reach.agents import DDPG
 from arm_reach.agents import native as native_mod
-from arm_reach.agents.ddpg import uses_native
+from arm_reach.agents.adam import adam_step
+from arm_reach.agents.ddpg import flushing, uses_native
 from arm_reach.config import AgentConfig, ConfigError, load_config
 from arm_reach.errors import NativeBuildError
 from arm_reach.memory import Batch
@@ -77,29 +78,42 @@ def _dead_unit_with_subnormal_moments(update, compile_=False):
     return agent
 
 
-def _flushing():
-    return bool(np.float32(1e-39) * np.float32(0.5) == 0)
-
-
 @pytest.mark.parametrize("update, compile_", [("native", False), ("torch", False),
                                               ("torch", True)])
 def test_subnormal_moments_are_flushed_and_the_callers_mode_is_restored(update, compile_):
-    """Every update reads and writes subnormals as zero (they cost a microcode assist each and
-    move no weight: docs/PERFORMANCE.md, sessions 6 and 16), and leaves the caller's mode as it
-    found it: subnormals kept in the caller's own arithmetic, or flushed if it flushed."""
+    """Every update writes subnormals as zero (they cost a microcode assist each and move no
+    weight: docs/PERFORMANCE.md, sessions 6 and 16), where the same Adam step outside the
+    update keeps them; and the update leaves the caller's mode as it found it: subnormals kept
+    in the caller's own arithmetic, or flushed if it flushed, an update that fails included."""
+    if update == "torch" and not torch.set_flush_denormal(False):
+        pytest.skip("torch cannot flush subnormals on this CPU")
     batch = _batch(np.random.default_rng(4), 1, 8, 2)
     agent = _dead_unit_with_subnormal_moments(update, compile_)
-    assert not _flushing()
+    outside = _dead_unit_with_subnormal_moments("torch")
+    zero = [torch.zeros_like(p) for p in outside.actor.params()]
+    adam_step(outside.actor.params(), zero, outside.actor_opt, torch.ones(1), lr=1e-3)
+    assert not flushing()
     agent.update(batch)
-    for moments in (agent.actor_opt.exp_avg, agent.actor_opt.exp_avg_sq):
-        assert bool((moments[0][..., 0] == 0).all())  # kept, they would be 0.9e-40, 0.999e-40
-    assert not _flushing() and float(torch.tensor(1e-39) * 0.5) != 0
+    for kept, flushed in ((outside.actor_opt.exp_avg, agent.actor_opt.exp_avg),
+                          (outside.actor_opt.exp_avg_sq, agent.actor_opt.exp_avg_sq)):
+        k, f = kept[0][..., 0], flushed[0][..., 0]
+        assert bool(((k != 0) & (k.abs() < np.finfo(np.float32).tiny)).all())  # 0.9e-40 ...
+        assert bool((f == 0).all())
+    assert not flushing() and float(torch.tensor(1e-39) * 0.5) != 0
     torch.set_flush_denormal(True)
     try:
         agent.update(batch)
-        assert _flushing()
+        assert flushing()
     finally:
         torch.set_flush_denormal(False)
+    if update == "torch":
+        def fail(*args):
+            assert flushing()
+            raise RuntimeError("inside the update")
+        agent._learn = fail
+        with pytest.raises(RuntimeError, match="inside the update"):
+            agent.update(batch)
+        assert not flushing()
 
 
 def test_one_member_batches_without_a_member_axis():

@@ -6,11 +6,11 @@ against an update written with torch.optim and autograd).
 Every member has its own moments and its own step counts, and a step may leave members out:
 a member whose mask is 0 keeps its parameters, moments and step counts exactly.
 
-The bias corrections' powers beta^t are read from a table of the C library's `powf` (which the
-C update calls, and the compiled update called per element before the table: two `powf` calls
-for every 8 parameters were a third of its Adam step, docs/PERFORMANCE.md, session 16). torch's
-own vectorised pow differs from `powf` in the last bit at some t, so the table keeps the
-arithmetic the compiled update always had.
+The bias corrections' powers beta^t are read from a table of the C library's `powf`, the
+values that the C update computes and that the compiled update computed before the table, with
+two `powf` calls for every 8 parameters: the two Adam loops were 42 % of the compiled
+[400, 400] update (docs/PERFORMANCE.md, session 16). torch's own vectorised pow differs from
+`powf` in the last bit at some t, so the table keeps the arithmetic the compiled update had.
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ from __future__ import annotations
 import ctypes
 import ctypes.util
 import functools
+from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
@@ -27,36 +28,37 @@ BETAS = (0.9, 0.999)
 
 
 @functools.cache
-def _powf():
-    name = ctypes.util.find_library("m") or ctypes.util.find_library("c")
-    powf = getattr(ctypes.CDLL(name), "powf", None) if name else None
-    if powf is not None:
+def _powf() -> Callable[[float, float], float] | None:
+    """The C library's float powf (the process's own symbols first, then libm), or None."""
+    for name in (None, ctypes.util.find_library("m")):
+        try:
+            powf = ctypes.CDLL(name).powf
+        except (OSError, AttributeError, TypeError):  # no such library, symbol, or CDLL(None)
+            continue
         powf.restype, powf.argtypes = ctypes.c_float, [ctypes.c_float, ctypes.c_float]
-    return powf
+        return powf
+    return None
 
 
 @functools.cache
 def _powers(base: float) -> np.ndarray:
     """base^t in float32 for t = 0, 1, ... up to the first t where it is 0 (and stays 0, the
     powers falling): 988 values for 0.9, 103,923 for 0.999. From the C library's `powf`, or,
-    where there is none to load, numpy's float32 power."""
-    powf, b = _powf(), np.float32(base)
-    if powf is None:
-        t = np.arange(1 + int(np.ceil(-150 * np.log(2) / np.log(base))), dtype=np.float32)
-        out = np.power(b, t)
-        return out[:int(np.argmax(out == 0)) + 1]
-    out, t = [], 0
-    while not out or out[-1] != 0:
-        out.append(powf(b, float(t)))
-        t += 1
+    where there is none to load, numpy's float32 power (which may differ in the last bit)."""
+    powf = _powf() or (lambda b, t: float(np.power(np.float32(b), np.float32(t))))
+    b, out = np.float32(base), [1.0]
+    while out[-1] != 0:
+        out.append(powf(b, float(len(out))))
     return np.array(out, np.float32)
 
 
 @functools.cache
-def power_table(betas: tuple[float, float], device: str) -> torch.Tensor:
-    """(2, T): row i holds betas[i]^t for t = 0 .. T - 1 (zero past where it underflows)."""
+def power_table(betas: tuple[float, ...], device: str) -> torch.Tensor:
+    """(len(betas), T): row i holds betas[i]^t for t = 0 .. T - 1 (zero from where it
+    underflows on). Built once per process and device (0.15 s, the C library called 105,000
+    times through ctypes)."""
     rows = [_powers(b) for b in betas]
-    table = np.zeros((2, max(len(r) for r in rows)), np.float32)
+    table = np.zeros((len(rows), max(len(r) for r in rows)), np.float32)
     for row, r in zip(table, rows):
         row[:len(r)] = r
     return torch.from_numpy(table).to(device)
@@ -66,7 +68,9 @@ class AdamState(NamedTuple):
     exp_avg: list[torch.Tensor]
     exp_avg_sq: list[torch.Tensor]
     steps: torch.Tensor  # (M, number of parameter tensors), float
-    powers: torch.Tensor  # power_table(BETAS, device): not state, not saved
+    # power_table(BETAS, device): not state, and not saved; held here so that the compiled
+    # update takes it as an input, and never traces the cached ctypes calls that build it
+    powers: torch.Tensor
 
     @staticmethod
     def zeros(params: list[torch.Tensor]) -> AdamState:

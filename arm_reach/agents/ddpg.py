@@ -80,15 +80,24 @@ def learn(actor: MLP, critic: MLP, actor_target: MLP, critic_target: MLP,
     return losses.critic_loss(q.squeeze(-1), y), losses.actor_loss(q_pi.squeeze(-1))
 
 
+def flushing() -> bool:
+    """Whether this thread flushes subnormal floats (x86's FTZ or DAZ, aarch64's FZ): a
+    subnormal float32 made and halved in numpy comes out as 0 then."""
+    with np.errstate(under="ignore"):
+        return bool(np.float32(1e-39) * np.float32(0.5) == 0)
+
+
 @contextmanager
 def subnormals_flushed():
     """Subnormal floats flushed to zero and read as zero on this thread while inside
-    (`torch.set_flush_denormal`: x86's FTZ and DAZ), the caller's mode restored after. A
-    trained [400, 400] critic's Adam moments are mostly subnormal (its dead units' moments
-    decay through that range), and each operation on one takes a microcode assist; such a
-    moment moves no weight (docs/PERFORMANCE.md, sessions 6 and 16). The C update flushes in
-    the same way itself. Other torch threads (agent.torch_threads > 1) keep their own mode."""
-    was = bool(np.float32(1e-39) * np.float32(0.5) == 0)
+    (`torch.set_flush_denormal`), the caller's mode put back after (both bits as `flushing`
+    found them: a caller with one of FTZ and DAZ set gets both). A trained [400, 400] critic's
+    Adam moments are mostly subnormal (its dead units' moments decay through that range), and
+    each operation on one takes a microcode assist, while such a moment moves no weight
+    (docs/PERFORMANCE.md, sessions 6 and 16); the C update flushes in the same way itself.
+    Only this thread: with agent.torch_threads > 1, torch's worker threads keep the mode they
+    were started with; on CUDA the GPU's arithmetic is not affected."""
+    was = flushing()
     torch.set_flush_denormal(True)
     try:
         yield
