@@ -304,10 +304,11 @@ def compare(todo: list[Member], out: Path, workers: int = 2, backend: str = "loc
             check_sizes(m.config)
         layers = len(todo[0].config.agent.hidden)  # a lockstep group shares agent.*
         if lockstep and layers > 1:
-            log.warning("--lockstep with %d hidden layers: a group is hardly faster than its "
-                        "members run one by one, and each story takes as many times longer as "
-                        "the group has members (docs/PERFORMANCE.md, session 13); without "
-                        "--lockstep, --workers runs that many members at a time", layers)
+            log.warning("--lockstep with %d hidden layers: groups run only about 1.3 times "
+                        "the learning steps per second of their members run one by one, and "
+                        "each member's story takes about 4 times as long, all lost at a stop "
+                        "(docs/PERFORMANCE.md, session 16); without --lockstep, --workers runs "
+                        "that many members at a time", layers)
     made = not out.exists()
     out.mkdir(parents=True, exist_ok=True)
     try:

@@ -357,4 +357,4 @@ def test_lockstep_with_deep_networks_says_that_it_is_the_slower_way(tmp_path, ca
     monkeypatch.setattr(cmp, "_run", lambda *a: None)  # what is said before any training
     todo = members("smoke", 1, ["baseline"], [f"agent.hidden={hidden}"])
     cmp.compare(todo, tmp_path / "cmp", workers=1, lockstep=True)
-    assert ("--lockstep with 2 hidden layers: a group is hardly faster" in caplog.text) is said
+    assert ("--lockstep with 2 hidden layers: groups run only about 1.3" in caplog.text) is said
