@@ -368,8 +368,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="train the members in lockstep, --workers groups of them, each group "
                    "in one process with one batched network (members must share agent.*, env.* "
                    "and memory.*); the fastest way to run many members with one hidden layer "
-                   "on one machine (with two, run them without it: docs/PERFORMANCE.md, "
-                   "session 13)")
+                   "on one machine (with two, run them without it in sessions of a few hours: "
+                   "docs/PERFORMANCE.md, sessions 13 and 16)")
     c.add_argument("--out", default="runs/compare", help="output folder (default runs/compare)")
     c.add_argument("--set", action="append", metavar="KEY.SUB=VALUE",
                    help="override a config value for every member (repeatable)")
