@@ -3,7 +3,11 @@ the same seed computes? The same random batches (member 0's for the one-member a
 mask of the other members, then noise-free actions.
 
     MUJOCO_GL=disable python bench/lockstep_bitwise.py [--hidden 400,400] [--members 6]
-        [--updates 20] [--eager]
+        [--updates 20] [--eager] [--on]
+
+Weights and biases both: up to session 16 a group computed the critic's output bias (one
+number per member) with torch's vectorised pow, and one member with powf (RESULTS.md, session
+17).
 """
 
 from __future__ import annotations
@@ -27,6 +31,7 @@ def main() -> None:
     p.add_argument("--members", type=int, default=6)
     p.add_argument("--updates", type=int, default=20)
     p.add_argument("--eager", action="store_true", help="the eager torch update, not compiled")
+    p.add_argument("--on", action="store_true", help="go on past the first difference")
     args = p.parse_args()
     torch.set_num_threads(1)
     hidden, m = tuple(int(x) for x in args.hidden.split(",")), args.members
@@ -42,12 +47,18 @@ def main() -> None:
                       (rng.random((m, 64)) < 0.1).astype(np.float32))
         group.update(batch, np.array([True, *(rng.random(m - 1) < 0.5)]))
         alone.update(Batch(*(x[:1] for x in batch[:5])))
-        pairs = list(zip(group.actor.weights + group.critic.weights,
-                         alone.actor.weights + alone.critic.weights))
-        diff = max(float((g[0] - a[0]).abs().max()) for g, a in pairs)
-        if step in (1, args.updates) or diff:
+        named = [(f"{net} {kind[:-1].replace('biase', 'bias')} {i}", g, a)
+                 for net in ("actor", "critic") for kind in ("weights", "biases")
+                 for i, (g, a) in enumerate(zip(getattr(getattr(group, net), kind),
+                                                getattr(getattr(alone, net), kind)))]
+        apart = [(name, float((g[0] - a[0]).abs().max())) for name, g, a in named
+                 if not torch.equal(g[0], a[0])]
+        if step in (1, args.updates) or apart:
             print(f"hidden {list(hidden)}, {m} members, {'eager' if args.eager else 'compiled'},"
-                  f" update {step}: weights bitwise equal {diff == 0}, max difference {diff:.2e}")
+                  f" update {step}: weights and biases bitwise equal {not apart}"
+                  + "".join(f"; {name} differs by {d:.2e}" for name, d in apart))
+        if apart and not args.on:
+            break
     for n in (1, 72):
         obs = rng.standard_normal((m, n, 7)).astype(np.float32)
         g, a = group.act(obs)[0], alone.act(obs[0])
