@@ -164,6 +164,39 @@ def test_adam_step_against_its_formula(steps):
     assert state.steps[:, 0].tolist() == [t, steps]
 
 
+def test_a_groups_compiled_adam_step_is_each_members_own_at_every_t():
+    """Compiled, the Adam step of six members is bit for bit each member's step alone, for a
+    parameter of one number per member (a network's output bias: its loop runs across the
+    members) and a larger one, at step counts where torch's vectorised pow and powf part in
+    1 - beta^t. Until session 16 a group computed that loop's beta^t with the vectorised pow
+    and one member with powf, and [400, 400] runs parted (docs/RESULTS.md, session 17)."""
+    t = [31, 168, 357, 1097, 3273, 3606]  # 1 - 0.9^31 and 1 - 0.999^t differ there
+    rng = np.random.default_rng(3)
+    shapes = [(1, 1), (3, 5)]
+
+    def make(m, k=None):
+        rows = slice(None) if k is None else slice(k, k + 1)
+        ps = [torch.zeros(6, *sh)[rows].clone() for sh in shapes]
+        state = AdamState.zeros(ps)
+        for x, y, sh in zip(state.exp_avg, state.exp_avg_sq, shapes):
+            x.copy_(data[sh][0][rows]), y.copy_(data[sh][1][rows])
+        state.steps.copy_(torch.tensor(t, dtype=torch.float32)[rows, None] - 1)
+        return ps, state
+
+    data = {sh: [torch.tensor(rng.standard_normal((6, *sh)), dtype=torch.float32),
+                 torch.tensor(rng.random((6, *sh)), dtype=torch.float32),
+                 torch.tensor(rng.standard_normal((6, *sh)), dtype=torch.float32)]
+            for sh in shapes}
+    step = torch.compile(adam_step, fullgraph=True)
+    group, gstate = make(6)
+    step(group, [data[sh][2] for sh in shapes], gstate, torch.ones(6), lr=1.0)
+    for k in range(6):
+        alone, astate = make(1, k)
+        step(alone, [data[sh][2][k:k + 1] for sh in shapes], astate, torch.ones(1), lr=1.0)
+        for a, g in zip(alone, group):
+            assert torch.equal(a[0], g[k]), (k, t[k])
+
+
 def test_adams_powers_are_the_c_librarys_powf_to_where_they_vanish(monkeypatch):
     """Each row of the table is beta^t as the C library's powf gives it, bit for bit, up to
     the first t where it is 0 in float32; without a C library to load, numpy's power fills
