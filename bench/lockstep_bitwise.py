@@ -5,9 +5,9 @@ mask of the other members, then noise-free actions.
     MUJOCO_GL=disable python bench/lockstep_bitwise.py [--hidden 400,400] [--members 6]
         [--updates 20] [--eager] [--on]
 
-Weights and biases both: up to session 16 a group computed the critic's output bias (one
-number per member) with torch's vectorised pow, and one member with powf (RESULTS.md, session
-17).
+The networks' weights and biases (not the targets or Adam's moments): before session 16's
+table of powers (sessions 12 to 15) a group computed the critic's output bias (one number per
+member) with torch's vectorised pow, and one member with powf (RESULTS.md, session 17).
 """
 
 from __future__ import annotations
@@ -47,8 +47,9 @@ def main() -> None:
                       (rng.random((m, 64)) < 0.1).astype(np.float32))
         group.update(batch, np.array([True, *(rng.random(m - 1) < 0.5)]))
         alone.update(Batch(*(x[:1] for x in batch[:5])))
-        named = [(f"{net} {kind[:-1].replace('biase', 'bias')} {i}", g, a)
-                 for net in ("actor", "critic") for kind in ("weights", "biases")
+        named = [(f"{net} {label} {i}", g, a)
+                 for net in ("actor", "critic") for kind, label in (("weights", "weight"),
+                                                                    ("biases", "bias"))
                  for i, (g, a) in enumerate(zip(getattr(getattr(group, net), kind),
                                                 getattr(getattr(alone, net), kind)))]
         apart = [(name, float((g[0] - a[0]).abs().max())) for name, g, a in named

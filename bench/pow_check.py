@@ -30,7 +30,7 @@ def main() -> None:
             d = np.flatnonzero(got.view(np.int32) != ref.view(np.int32)) + 1
             c = np.flatnonzero(one - got != one - ref) + 1
             print(f"beta {beta}, {name}: beta^t differs from powf at {len(d)} of {len(t)} t; "
-                  f"1 - beta^t at {len(c)} (first t: {c[:5].tolist()})")
+                  f"1 - beta^t at {len(c)}: t = {c.tolist()}")
 
 
 if __name__ == "__main__":

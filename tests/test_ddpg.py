@@ -164,18 +164,24 @@ def test_adam_step_against_its_formula(steps):
     assert state.steps[:, 0].tolist() == [t, steps]
 
 
-def test_a_groups_compiled_adam_step_is_each_members_own_at_every_t():
+def test_a_groups_compiled_adam_step_is_each_members_own():
     """Compiled, the Adam step of six members is bit for bit each member's step alone, for a
-    parameter of one number per member (a network's output bias: its loop runs across the
-    members) and a larger one, at step counts where torch's vectorised pow and powf part in
-    1 - beta^t. Until session 16 a group computed that loop's beta^t with the vectorised pow
-    and one member with powf, and [400, 400] runs parted (docs/RESULTS.md, session 17)."""
-    t = [31, 168, 357, 1097, 3273, 3606]  # 1 - 0.9^31 and 1 - 0.999^t differ there
+    parameter of one number per member (like a network's output bias, whose loop inductor
+    vectorises across the members) and a larger one, at six step counts where torch's eager
+    pow and powf part in 1 - beta^t (bench/pow_check.py). The powers come from a table now, so
+    the two agree by construction; this guards against beta^t computed in the loops again.
+    Until session 16 a group's loop took torch's vectorised pow and one member's powf, and
+    [400, 400] runs parted; on that code this test fails (docs/RESULTS.md, session 17). It
+    compiles `adam_step` alone, not the whole update."""
+    t = [31, 168, 357, 1097, 3273, 3606]
     rng = np.random.default_rng(3)
     shapes = [(1, 1), (3, 5)]
+    data = {sh: [torch.tensor(rng.standard_normal((6, *sh)), dtype=torch.float32),
+                 torch.tensor(rng.random((6, *sh)), dtype=torch.float32),
+                 torch.tensor(rng.standard_normal((6, *sh)), dtype=torch.float32)]
+            for sh in shapes}  # first moments, second moments, gradients
 
-    def make(m, k=None):
-        rows = slice(None) if k is None else slice(k, k + 1)
+    def make(rows):
         ps = [torch.zeros(6, *sh)[rows].clone() for sh in shapes]
         state = AdamState.zeros(ps)
         for x, y, sh in zip(state.exp_avg, state.exp_avg_sq, shapes):
@@ -183,18 +189,16 @@ def test_a_groups_compiled_adam_step_is_each_members_own_at_every_t():
         state.steps.copy_(torch.tensor(t, dtype=torch.float32)[rows, None] - 1)
         return ps, state
 
-    data = {sh: [torch.tensor(rng.standard_normal((6, *sh)), dtype=torch.float32),
-                 torch.tensor(rng.random((6, *sh)), dtype=torch.float32),
-                 torch.tensor(rng.standard_normal((6, *sh)), dtype=torch.float32)]
-            for sh in shapes}
     step = torch.compile(adam_step, fullgraph=True)
-    group, gstate = make(6)
+    group, gstate = make(slice(None))
     step(group, [data[sh][2] for sh in shapes], gstate, torch.ones(6), lr=1.0)
+    apart = []
     for k in range(6):
-        alone, astate = make(1, k)
+        alone, astate = make(slice(k, k + 1))
         step(alone, [data[sh][2][k:k + 1] for sh in shapes], astate, torch.ones(1), lr=1.0)
-        for a, g in zip(alone, group):
-            assert torch.equal(a[0], g[k]), (k, t[k])
+        apart += [(k, t[k], shapes[j]) for j, (a, g) in enumerate(zip(alone, group))
+                  if not torch.equal(a[0], g[k])]
+    assert not apart  # (member, t, parameter shape)
 
 
 def test_adams_powers_are_the_c_librarys_powf_to_where_they_vanish(monkeypatch):

@@ -10,7 +10,10 @@ The bias corrections' powers beta^t are read from a table of the C library's `po
 values that the C update computes and that the compiled update computed before the table, with
 two `powf` calls for every 8 parameters: the two Adam loops were 42 % of the compiled
 [400, 400] update (docs/PERFORMANCE.md, session 16). torch's own vectorised pow differs from
-`powf` in the last bit at some t, so the table keeps the arithmetic the compiled update had.
+`powf` in the last bit at some t, so the table keeps the arithmetic the compiled update had,
+but for one loop: where a parameter is one number per member (the critic's output bias), a
+group's compiled update took the vectorised pow, and its members' runs parted from their runs
+alone; with the table they are the same (docs/RESULTS.md, session 17).
 """
 
 from __future__ import annotations
