@@ -8,9 +8,8 @@ start a process of their own).
 
 `tests/test_compare.py` checks this on tiny networks over a few hundred steps; this is the
 check at the default config's sizes ([400, 400]), where a run of thousands of updates may
-part on one bit. The
-default group is session 12's first group of the [400, 400] quick protocol (docs/RESULTS.md,
-session 17):
+part on one bit. The default group is session 12's first group of the [400, 400] quick
+protocol (docs/RESULTS.md, session 17):
 
     MUJOCO_GL=disable python bench/group_vs_alone.py --steps 10000 --out /tmp/gva
 

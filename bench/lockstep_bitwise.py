@@ -38,6 +38,8 @@ def main() -> None:
     cfg = AgentConfig(hidden=hidden, compile=not args.eager, update="torch")
     group, alone = DDPG(7, 2, cfg, seed=list(range(m))), DDPG(7, 2, cfg, seed=[0])
     rng = np.random.default_rng(0)
+    names = [f"{net} {kind} {i}" for net in ("actor", "critic") for kind in ("weight", "bias")
+             for i in range(len(group.actor.weights))]  # the order of MLP.params()
 
     def draw(*shape):
         return rng.standard_normal((m, 64, *shape)).astype(np.float32)
@@ -47,12 +49,9 @@ def main() -> None:
                       (rng.random((m, 64)) < 0.1).astype(np.float32))
         group.update(batch, np.array([True, *(rng.random(m - 1) < 0.5)]))
         alone.update(Batch(*(x[:1] for x in batch[:5])))
-        named = [(f"{net} {label} {i}", g, a)
-                 for net in ("actor", "critic") for kind, label in (("weights", "weight"),
-                                                                    ("biases", "bias"))
-                 for i, (g, a) in enumerate(zip(getattr(getattr(group, net), kind),
-                                                getattr(getattr(alone, net), kind)))]
-        apart = [(name, float((g[0] - a[0]).abs().max())) for name, g, a in named
+        apart = [(name, float((g[0] - a[0]).abs().max()))
+                 for name, g, a in zip(names, group.actor.params() + group.critic.params(),
+                                       alone.actor.params() + alone.critic.params())
                  if not torch.equal(g[0], a[0])]
         if step in (1, args.updates) or apart:
             print(f"hidden {list(hidden)}, {m} members, {'eager' if args.eager else 'compiled'},"
