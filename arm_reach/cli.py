@@ -12,6 +12,7 @@ import re
 import signal
 import sys
 import threading
+import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -25,6 +26,17 @@ def _fmt(x) -> str:
         return f"{float(x):.2f}"
     except (TypeError, ValueError):
         return "-"
+
+
+def _story_line(r: dict) -> str:
+    """One finished story, from its `stories.csv` row (as written, or as read back)."""
+    try:
+        rate = f", {float(r['steps']) / float(r['wall_s']):,.0f} learning steps/s"
+    except (KeyError, TypeError, ValueError, ZeroDivisionError):
+        rate = ""
+    return (f"story {r['story']}: {r['episodes']} episodes, {int(r['steps']):,} steps, "
+            f"solved {bool(int(float(r['solved'])))}, reliability {_fmt(r['reliability'])}, "
+            f"train {_fmt(r['train_success'])}, test {_fmt(r['test_success'])}{rate}")
 
 
 def cmd_train(args: argparse.Namespace) -> int:
@@ -83,9 +95,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         story_wins[:] = [0, 0]
         bar(1).reset()
         bar(0).update(1)
-        bar(0).write(f"story {r['story']}: {r['episodes']} episodes, {r['steps']} steps, "
-                     f"solved {bool(r['solved'])}, reliability {_fmt(r['reliability'])}, "
-                     f"train {_fmt(r['train_success'])}, test {_fmt(r['test_success'])}")
+        bar(0).write(_story_line(r))
 
     # what this command found at --out: no folder, or an empty one (then it only adds to it)
     made = not args.resume and not run_dir.exists()
@@ -225,7 +235,7 @@ def cmd_layout(args: argparse.Namespace) -> int:
 def cmd_compare(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from arm_reach.compare import compare, members, steps_done, stories_done
+    from arm_reach.compare import compare, members, new_stories, steps_done, stories_done
     from arm_reach.env.layout import set_size
     from arm_reach.io import check_out
     from arm_reach.report import report
@@ -240,15 +250,26 @@ def cmd_compare(args: argparse.Namespace) -> int:
     done0 = sum(m.status(out) == "done" for m in todo) if out.is_dir() else 0
     total = sum(len(story_order(m.config, set_size(m.config.layout.train))) for m in todo)
     bars: list = []  # drawn at the first progress report, so that an error before it stands alone
+    shown = {n: stories_done(out, [n]) for n in names}  # stories finished before this sitting
+    # on a terminal the bar is redrawn at every report (2 s); into a log, once a minute
+    every = 0.0 if sys.stderr.isatty() else 60.0
+    drawn = [-every]
 
     def on_progress(done: int, running: int) -> None:
+        for name, row in new_stories(out, shown):
+            tqdm.write(f"{name} {_story_line(row)}")
         n = stories_done(out, names)
         if not bars:  # resumed stories are the bar's start, so that its rate is this sitting's
             bars.append(tqdm(total=total, initial=n, unit="story", dynamic_ncols=True,
                              disable=args.quiet))
-        bars[0].update(n - bars[0].n)
         bars[0].set_postfix_str(f"runs done {done0 + done}/{len(todo)}, running {running}, "
-                                f"learning steps {steps_done(out, names):,}")
+                                f"learning steps {steps_done(out, names):,}", refresh=False)
+        if n != bars[0].n:
+            bars[0].update(n - bars[0].n)  # draws the bar
+            drawn[0] = time.monotonic()
+        elif time.monotonic() - drawn[0] >= every:
+            bars[0].refresh()
+            drawn[0] = time.monotonic()
 
     try:
         wall = compare(todo, out, workers=args.workers, backend=args.backend,

@@ -164,6 +164,24 @@ def stories_done(out: Path, names: list[str]) -> int:
     return total
 
 
+def new_stories(out: Path, shown: dict[str, int]) -> list[tuple[str, dict]]:
+    """The rows of the members' `stories.csv` past the `shown[name]` already reported, as
+    (name, row); `shown` is moved on past them. For the progress lines only: a file that
+    cannot be read now is tried again at the next call."""
+    from arm_reach.io import read_csv
+    rows = []
+    for name, seen in shown.items():
+        if stories_done(out, [name]) <= seen:
+            continue
+        try:
+            new = read_csv(out / name / "stories.csv")[seen:]
+        except (OSError, ValueError):
+            continue
+        rows += [(name, r) for r in new]
+        shown[name] = seen + len(new)
+    return rows
+
+
 def steps_done(out: Path, names: list[str]) -> int:
     """Learning steps the members have run, stories in progress included (their
     progress.json): for the progress bar only, so a file being replaced or unreadable counts

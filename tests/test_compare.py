@@ -37,9 +37,16 @@ def test_compare_local_then_rerun_skips_and_report(tmp_path, capsys):
     text = (out / "results.md").read_text()
     assert "simplification / baseline" in text and "| baseline | 2 (2) |" in text
     # a rerun finds every member finished and trains nothing
+    # one line per finished story and member, with its figures, bar or no bar (-q)
+    lines = [ln for ln in capsys.readouterr().out.splitlines() if " story 1: " in ln]
+    assert sorted(ln.split(" ")[0] for ln in lines) == names, lines
+    row = read_csv(out / "baseline_seed0" / "stories.csv")[0]
+    line = next(ln for ln in lines if ln.startswith("baseline_seed0 "))
+    assert f"{row['episodes']} episodes, {int(row['steps']):,} steps, solved " in line, line
+    assert line.endswith(" learning steps/s"), line
     stamp = (out / "baseline_seed0" / "agent.pt").stat().st_mtime_ns
-    capsys.readouterr()
     assert main(["compare", "smoke", "--seeds", "2", "--out", str(out), "-q", *TINY]) == 0
+    assert " story 1: " not in capsys.readouterr().out  # nothing trained, nothing new to say
     assert (out / "baseline_seed0" / "agent.pt").stat().st_mtime_ns == stamp
     assert main(["report", str(out)]) == 0
     # the same folder with another config is refused before any work, naming the key: it
