@@ -8,8 +8,10 @@ counts, its own agent.* config, and mini-batches of its own main memory), or, wi
 fresh agent of `--hidden` and `--members` (some masked out at random in each update) on random
 batches (step counts from 1: Adam's bias corrections are largest there).
 
+With `--native`, the C update (one hidden layer only) in place of the torch one.
+
     MUJOCO_GL=disable python bench/same_update.py [RUN/checkpoint.pt] [--hidden 400,400]
-        [--members 1] [--updates 2000] [--eager] --out new.npz [--against old.npz]
+        [--members 1] [--updates 2000] [--eager | --native] --out new.npz [--against old.npz]
 """
 
 from __future__ import annotations
@@ -33,10 +35,11 @@ FIELDS = ("obs", "action", "reward", "next_obs", "terminal")
 
 
 def agent_and_batches(checkpoint: Path | None, hidden: tuple[int, ...], eager: bool,
-                      n: int, members: int) -> tuple[DDPG, list[Batch], list]:
+                      n: int, members: int, native: bool = False
+                      ) -> tuple[DDPG, list[Batch], list]:
     """The agent, n mini-batches and n masks (None: every member updates)."""
     rng = np.random.default_rng(1)
-    cfg = dict(compile=not eager, update="torch")
+    cfg = dict(compile=not eager, update="native" if native else "torch")
     if checkpoint is None:
         m = members
         agent = DDPG(8, 2, AgentConfig(hidden=hidden, **cfg), seed=list(range(m)))
@@ -73,6 +76,7 @@ def main() -> None:
     p.add_argument("--hidden", default="400,400", help="without a checkpoint: the widths")
     p.add_argument("--updates", type=int, default=2000)
     p.add_argument("--eager", action="store_true", help="the eager torch update, not compiled")
+    p.add_argument("--native", action="store_true", help="the C update (one hidden layer)")
     p.add_argument("--members", type=int, default=1,
                    help="without a checkpoint: members updated together, some masked out")
     p.add_argument("--out", type=Path, required=True)
@@ -81,13 +85,14 @@ def main() -> None:
     torch.set_num_threads(1)
     hidden = tuple(int(x) for x in args.hidden.split(","))
     agent, batches, masks = agent_and_batches(args.checkpoint, hidden, args.eager, args.updates,
-                                              args.members)
+                                              args.members, args.native)
     losses = np.array([np.concatenate(agent.update(b, mask)) for b, mask in zip(batches, masks)])
     result = {**state(agent), "losses": losses}
     np.savez(args.out, **result)
     fresh = f"a fresh agent of {args.members} member(s), hidden {list(hidden)}"
     print(f"{args.updates} updates of {args.checkpoint or fresh}"
-          f" ({'eager' if args.eager else 'compiled'}), written to {args.out}")
+          f" ({'C' if args.native else 'eager' if args.eager else 'compiled'}), written to "
+          f"{args.out}")
     if args.against is None:
         return
     old, differ = np.load(args.against), False

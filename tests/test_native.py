@@ -30,11 +30,14 @@ def _tensors(agent):
         for t in (*opt.exp_avg, *opt.exp_avg_sq, opt.steps)]
 
 
-@pytest.mark.parametrize("obs_dim, action_dim, hidden", [(8, 2, (40,)), (15, 6, (24, 20))])
+@pytest.mark.parametrize("obs_dim, action_dim, hidden", [
+    (8, 2, (40,)), (15, 6, (24, 20)), (8, 2, (80,)), (8, 2, (400,)), (8, 2, (13,))])
 def test_one_update_matches_the_torch_update(obs_dim, action_dim, hidden):
     """From the same state, one native update lands where the eager torch update does, step
     after step (each time from the reference's state, so that rounding does not compound), for
-    every member, with members masked out on some steps."""
+    every member, with members masked out on some steps. Widths above and beside the kernels'
+    blocks too (80 and 400: a block of 64 or 32 columns and 16 left over; before session 18 the
+    columns left over of the output layer's weight gradient were wrong)."""
     seeds = [0, 1, 2]
     ref = DDPG(obs_dim, action_dim, AgentConfig(hidden=hidden, compile=False, update="torch"),
                seed=seeds)
@@ -56,6 +59,29 @@ def test_one_update_matches_the_torch_update(obs_dim, action_dim, hidden):
             # is rounding noise may move by up to 2 lr; every other element agrees closely
             assert float(diff.max()) <= 2.5e-4 + 1e-5 * float(r.abs().max())
             assert float((diff > 1e-6 + 1e-4 * r.abs()).float().mean()) < 0.01
+
+
+@pytest.mark.parametrize("hidden", [(13,), (45,), (80,)])
+def test_the_vector_width_changes_no_bit(monkeypatch, tmp_path, hidden):
+    """The kernels work in vectors of 16 floats with AVX-512 and of 8 otherwise. Both builds
+    compute the same bits, at widths whose columns split differently into vectors and the
+    columns left over (13: none and 13, or 8 and 5; 45: 2 x 16 and 13, or 5 x 8 and 5; 80, in
+    blocks of 4 vectors: 64 and 16, or 2 x 32 and 16)."""
+    monkeypatch.setenv("ARM_REACH_CACHE", str(tmp_path))
+    flags = native_mod.FLAGS
+    runs = []
+    for vl in (8, 16):
+        monkeypatch.setattr(native_mod, "FLAGS", [*flags, f"-DARM_REACH_VL={vl}"])
+        monkeypatch.setattr(native_mod, "_lib", None)  # built anew, with these flags
+        agent = DDPG(8, 2, AgentConfig(hidden=hidden, update="native"), seed=[0, 1, 2])
+        rng = np.random.default_rng(0)
+        losses = [agent.update(_batch(rng, 3, 8, 2), None if step % 3 else
+                               np.array([True, False, True])) for step in range(30)]
+        runs.append(([t.clone() for t in _tensors(agent)], np.array(losses)))
+    assert len(list(tmp_path.glob("native-*.so"))) == 2
+    (t8, l8), (t16, l16) = runs
+    assert all(torch.equal(a, b) for a, b in zip(t8, t16))
+    assert np.array_equal(l8.view(np.int32), l16.view(np.int32))
 
 
 def test_a_masked_member_is_left_exactly_as_it_was():

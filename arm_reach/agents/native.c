@@ -34,22 +34,43 @@ typedef struct {
     float *W[MAXL], *b[MAXL];
 } Net;
 
+/* VL: floats in a vector register, 16 with AVX-512 and 8 otherwise. GCC lowers a vector
+ * wider than the machine's into slow code: 16-float vectors made the update about 6 times
+ * slower on AVX2 (docs/PERFORMANCE.md, session 18). Every kernel's lanes are independent
+ * output elements, except the dot products', which keep 16 partial sums whatever VL and add
+ * them in one order (`hsum`); and a product's columns left over after the vectors are summed
+ * with fmaf, as the vectors' lanes are (native.py has GCC fuse every a += b * c), so that VL
+ * changes no bit of the result. */
+#if defined(ARM_REACH_VL) /* set by a test, to compare the two */
+#define VL ARM_REACH_VL
+#elif defined(__AVX512F__)
 #define VL 16
+#else
+#define VL 8
+#endif
+#define DL 16        /* the partial sums of a dot product */
+#define NV (DL / VL) /* vectors that hold them */
 typedef float vf __attribute__((vector_size(VL * sizeof(float))));
 typedef float vfu __attribute__((vector_size(VL * sizeof(float)), aligned(4)));
 typedef int vi __attribute__((vector_size(VL * sizeof(int))));
-typedef float vh __attribute__((vector_size(VL / 2 * sizeof(float))));
-typedef float vq __attribute__((vector_size(VL / 4 * sizeof(float))));
+typedef float v8 __attribute__((vector_size(8 * sizeof(float))));
+typedef float v4 __attribute__((vector_size(4 * sizeof(float))));
 
 static inline vf vload(const float *p) { return *(const vfu *)p; }
 static inline void vstore(float *p, vf v) { *(vfu *)p = v; }
 
-/* the sum of a vector's lanes, in log depth (by shuffles: taking the vector's address would
- * keep every accumulator that reaches here in memory) */
-static inline float hsum(vf v) {
-    vh a = __builtin_shufflevector(v, v, 0, 1, 2, 3, 4, 5, 6, 7) +
-           __builtin_shufflevector(v, v, 8, 9, 10, 11, 12, 13, 14, 15);
-    vq c = __builtin_shufflevector(a, a, 0, 1, 2, 3) + __builtin_shufflevector(a, a, 4, 5, 6, 7);
+/* the sum of 16 partial sums (lanes 0-7 of v0 then 8-15, or v0 then v1), in log depth: halves,
+ * then quarters, then (0 + 2) + (1 + 3); by value and by shuffles, since taking a vector's
+ * address would keep every accumulator that reaches here in memory */
+static inline float hsum(vf v0, vf v1) {
+#if VL == 16
+    (void)v1;
+    v8 a = __builtin_shufflevector(v0, v0, 0, 1, 2, 3, 4, 5, 6, 7) +
+           __builtin_shufflevector(v0, v0, 8, 9, 10, 11, 12, 13, 14, 15);
+#else
+    v8 a = v0 + v1;
+#endif
+    v4 c = __builtin_shufflevector(a, a, 0, 1, 2, 3) + __builtin_shufflevector(a, a, 4, 5, 6, 7);
     return (c[0] + c[2]) + (c[1] + c[3]);
 }
 
@@ -106,7 +127,7 @@ static inline float post1(float s, int op, const float *ref) {
             for (int k = 0; k < K; k++) {                                                     \
                 float wk = W[(size_t)k * O + j];                                              \
                 c += wk;                                                                      \
-                for (int i = 0; i < N; i++) s[i] += x[i * xr + k * xs] * wk;                  \
+                for (int i = 0; i < N; i++) s[i] = fmaf(x[i * xr + k * xs], wk, s[i]);        \
             }                                                                                 \
             for (int i = 0; i < N; i++)                                                       \
                 out[i * orow + j] = post1(s[i], op, ref + i * orow + j);                      \
@@ -157,23 +178,42 @@ static void row_wide(int K, int O, const float *restrict x, int xs, const float 
         vstore(out + j + 2 * VL, s2);
         vstore(out + j + 3 * VL, s3);
     }
-    if (j < O) rows1(K, O - j, x, 0, xs, W + j, NULL, out + j, 0, POST_NONE, NULL, NULL);
+    /* the columns left: W's rows are still O apart (before session 18 they were read as
+     * O - j apart here, which got the last O mod 4 VL columns wrong) */
+    for (; j + VL <= O; j += VL) {
+        vf s = {0};
+        const float *w = W + j;
+        for (int k = 0; k < K; k++, w += O) {
+            float xk = x[k * xs];
+            s += xk * vload(w);
+        }
+        vstore(out + j, s);
+    }
+    for (; j < O; j++) {
+        float s = 0.0f;
+        for (int k = 0; k < K; k++) s = fmaf(x[k * xs], W[(size_t)k * O + j], s);
+        out[j] = s;
+    }
 }
 
 /* out[i] = a . b_i for four vectors b_i of length n */
 static inline void dots4(int n, const float *restrict a, const float *restrict b0,
                          const float *restrict b1, const float *restrict b2,
                          const float *restrict b3, float *restrict out) {
-    vf s0 = {0}, s1 = {0}, s2 = {0}, s3 = {0};
+    vf s0[NV] = {{0}}, s1[NV] = {{0}}, s2[NV] = {{0}}, s3[NV] = {{0}};
     int k = 0;
-    for (; k + VL <= n; k += VL) {
-        vf x = vload(a + k);
-        s0 += x * vload(b0 + k);
-        s1 += x * vload(b1 + k);
-        s2 += x * vload(b2 + k);
-        s3 += x * vload(b3 + k);
+    for (; k + DL <= n; k += DL) {
+        _Pragma("GCC unroll 2") for (int h = 0; h < NV; h++) {
+            int o = k + h * VL;
+            vf x = vload(a + o);
+            s0[h] += x * vload(b0 + o);
+            s1[h] += x * vload(b1 + o);
+            s2[h] += x * vload(b2 + o);
+            s3[h] += x * vload(b3 + o);
+        }
     }
-    float t0 = hsum(s0), t1 = hsum(s1), t2 = hsum(s2), t3 = hsum(s3);
+    float t0 = hsum(s0[0], s0[NV - 1]), t1 = hsum(s1[0], s1[NV - 1]);
+    float t2 = hsum(s2[0], s2[NV - 1]), t3 = hsum(s3[0], s3[NV - 1]);
     for (; k < n; k++) {
         t0 += a[k] * b0[k];
         t1 += a[k] * b1[k];
@@ -184,10 +224,13 @@ static inline void dots4(int n, const float *restrict a, const float *restrict b
 }
 
 static inline float dot(int n, const float *restrict a, const float *restrict b) {
-    vf s = {0};
+    vf s[NV] = {{0}};
     int k = 0;
-    for (; k + VL <= n; k += VL) s += vload(a + k) * vload(b + k);
-    float t = hsum(s);
+    for (; k + DL <= n; k += DL) {
+        _Pragma("GCC unroll 2") for (int h = 0; h < NV; h++)
+            s[h] += vload(a + k + h * VL) * vload(b + k + h * VL);
+    }
+    float t = hsum(s[0], s[NV - 1]);
     for (; k < n; k++) t += a[k] * b[k];
     return t;
 }

@@ -26,6 +26,9 @@ from arm_reach.errors import NativeBuildError
 SOURCE = Path(__file__).with_name("native.c")
 FLAGS = ["-O3", "-march=native", "-fopenmp-simd", "-fno-math-errno", "-ffp-contract=fast",
          "-std=gnu99", "-fPIC", "-shared"]
+# GCC tuned for AMD Zen (what -march=native gives there) leaves some a += b * c unfused, so
+# that the same source rounds differently by machine; this fuses them all, as elsewhere
+GCC_FLAGS = ["--param=avoid-fma-max-bits=0"]
 
 _lib: ctypes.CDLL | None = None
 
@@ -46,14 +49,24 @@ def _compiler() -> str:
     return cc
 
 
+def _flags(cc: str) -> list[str]:
+    try:
+        version = subprocess.run([cc, "--version"], capture_output=True, text=True).stdout
+    except OSError:
+        version = ""  # the build below says what is wrong with the compiler
+    gcc = "Free Software Foundation" in version and "clang" not in version  # cc may be GCC
+    return FLAGS + GCC_FLAGS if gcc else FLAGS
+
+
 def library() -> ctypes.CDLL:
     """The built kernel (built and cached on first use)."""
     global _lib
     if _lib is not None:
         return _lib
     cc = _compiler()
+    flags = _flags(cc)
     src = SOURCE.read_bytes()
-    key = hashlib.sha256(b"\0".join([src, " ".join(FLAGS).encode(), cc.encode(),
+    key = hashlib.sha256(b"\0".join([src, " ".join(flags).encode(), cc.encode(),
                                      _cpu().encode()])).hexdigest()[:16]
     cache = Path(os.environ.get("ARM_REACH_CACHE", Path.home() / ".cache" / "arm-reach"))
     so = cache / f"native-{key}.so"
@@ -67,7 +80,7 @@ def library() -> ctypes.CDLL:
                                    ) from None
         os.close(fd)
         try:
-            out = subprocess.run([cc, *FLAGS, str(SOURCE), "-o", tmp, "-lm"],
+            out = subprocess.run([cc, *flags, str(SOURCE), "-o", tmp, "-lm"],
                                  capture_output=True, text=True)
             if out.returncode != 0:
                 raise NativeBuildError(f"agent.update: native: {cc} failed to build {SOURCE.name}:"
