@@ -31,7 +31,7 @@ def _fmt(x) -> str:
 def _story_line(r: dict) -> str:
     """One finished story, from its `stories.csv` row (as written, or as read back)."""
     try:
-        rate = f", {float(r['steps']) / float(r['wall_s']):,.0f} learning steps/s"
+        rate = f", {float(r['steps']) / float(r['wall_s']):,.0f} learning steps/s of wall time"
     except (KeyError, TypeError, ValueError, ZeroDivisionError):
         rate = ""
     return (f"story {r['story']}: {r['episodes']} episodes, {int(r['steps']):,} steps, "
@@ -250,14 +250,17 @@ def cmd_compare(args: argparse.Namespace) -> int:
     done0 = sum(m.status(out) == "done" for m in todo) if out.is_dir() else 0
     total = sum(len(story_order(m.config, set_size(m.config.layout.train))) for m in todo)
     bars: list = []  # drawn at the first progress report, so that an error before it stands alone
-    shown = {n: stories_done(out, [n]) for n in names}  # stories finished before this sitting
+    shown = {n: (k, k) for n in names for k in [stories_done(out, [n])]}  # before this sitting
     # on a terminal the bar is redrawn at every report (2 s); into a log, once a minute
     every = 0.0 if sys.stderr.isatty() else 60.0
     drawn = [-every]
 
     def on_progress(done: int, running: int) -> None:
         for name, row in new_stories(out, shown):
-            tqdm.write(f"{name} {_story_line(row)}")
+            try:
+                tqdm.write(f"{name} {_story_line(row)}")
+            except (KeyError, TypeError, ValueError):  # a row it cannot show: the run goes on
+                tqdm.write(f"{name} story {row.get('story', '?')} finished")
         n = stories_done(out, names)
         if not bars:  # resumed stories are the bar's start, so that its rate is this sitting's
             bars.append(tqdm(total=total, initial=n, unit="story", dynamic_ncols=True,

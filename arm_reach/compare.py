@@ -164,21 +164,25 @@ def stories_done(out: Path, names: list[str]) -> int:
     return total
 
 
-def new_stories(out: Path, shown: dict[str, int]) -> list[tuple[str, dict]]:
-    """The rows of the members' `stories.csv` past the `shown[name]` already reported, as
-    (name, row); `shown` is moved on past them. For the progress lines only: a file that
+def new_stories(out: Path, shown: dict[str, tuple[int, int]]) -> list[tuple[str, dict]]:
+    """The rows of the members' `stories.csv` past those already reported, as (name, row):
+    `shown[name]` is (the file's rows when last read, the last story number reported), and is
+    moved on. By story number, so that a row dropped at a resume (a story written before its
+    checkpoint) and written again is reported again. For the progress lines only: a file that
     cannot be read now is tried again at the next call."""
     from arm_reach.io import read_csv
     rows = []
-    for name, seen in shown.items():
-        if stories_done(out, [name]) <= seen:
+    for name, (count, last) in shown.items():
+        now = stories_done(out, [name])
+        if now == count:
             continue
         try:
-            new = read_csv(out / name / "stories.csv")[seen:]
-        except (OSError, ValueError):
+            found = read_csv(out / name / "stories.csv")
+            numbers = [int(r["story"]) for r in found]
+        except (OSError, ValueError, KeyError):
             continue
-        rows += [(name, r) for r in new]
-        shown[name] = seen + len(new)
+        rows += [(name, r) for r, k in zip(found, numbers) if k > last]
+        shown[name] = (now, max(numbers, default=0))
     return rows
 
 

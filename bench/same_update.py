@@ -8,7 +8,7 @@ counts, its own agent.* config, and mini-batches of its own main memory), or, wi
 fresh agent of `--hidden` and `--members` (some masked out at random in each update) on random
 batches (step counts from 1: Adam's bias corrections are largest there).
 
-With `--native`, the C update (one hidden layer only) in place of the torch one.
+With `--native`, the C update in place of the torch one.
 
     MUJOCO_GL=disable python bench/same_update.py [RUN/checkpoint.pt] [--hidden 400,400]
         [--members 1] [--updates 2000] [--eager | --native] --out new.npz [--against old.npz]
@@ -75,8 +75,9 @@ def main() -> None:
     p.add_argument("checkpoint", type=Path, nargs="?", help="a run's checkpoint.pt")
     p.add_argument("--hidden", default="400,400", help="without a checkpoint: the widths")
     p.add_argument("--updates", type=int, default=2000)
-    p.add_argument("--eager", action="store_true", help="the eager torch update, not compiled")
-    p.add_argument("--native", action="store_true", help="the C update (one hidden layer)")
+    path = p.add_mutually_exclusive_group()
+    path.add_argument("--eager", action="store_true", help="the eager torch update, not compiled")
+    path.add_argument("--native", action="store_true", help="the C update")
     p.add_argument("--members", type=int, default=1,
                    help="without a checkpoint: members updated together, some masked out")
     p.add_argument("--out", type=Path, required=True)

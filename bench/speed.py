@@ -49,8 +49,8 @@ def sb3_rate(hidden: list[int], steps: int) -> float:
 
     import arm_reach.gym  # noqa: F401
     env = gym.make("ArmReach-v0", target=[0.1, 0.0, 0.0])
-    # beyond reach, as above, so that every episode runs its 800 steps (the face itself refuses
-    # such a target: set past its check)
+    # beyond reach, as above, so that every episode runs its 800 steps: the face refuses such a
+    # target, so it is set past the check, in the face's private list of targets
     env.unwrapped._targets = np.array([[5.0, 0.0, 0.0]])
     model = DDPG("MlpPolicy", env, learning_starts=64, batch_size=64, train_freq=1,
                  gradient_steps=1, buffer_size=100000, seed=0, verbose=0,

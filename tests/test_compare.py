@@ -12,7 +12,7 @@ import torch
 from conftest import assert_same_agent
 
 from arm_reach.cli import main
-from arm_reach.compare import members, steps_done
+from arm_reach.compare import members, new_stories, steps_done
 from arm_reach.config import ConfigError
 from arm_reach.io import read_csv
 from arm_reach.training.run import train
@@ -20,6 +20,27 @@ from arm_reach.training.run import train
 FIGURES = ("figure4_target_size.png", "figure5_train_success.png", "figure6_test_success.png",
            "figure7_cum_steps.png", "figure8_reliability.png", "figure9_solved.png")
 TINY = ["--set", "story.count=1", "--set", "story.max_episodes=4"]
+
+
+def test_new_stories_reports_each_story_once_and_one_written_again_again(tmp_path):
+    path = tmp_path / "m" / "stories.csv"
+    path.parent.mkdir()
+
+    def write(n: int) -> None:
+        path.write_text("story,steps\n" + "".join(f"{i},{10 * i}\n" for i in range(1, n + 1)))
+
+    shown = {"m": (0, 0), "not_begun": (0, 0)}
+    write(2)
+    assert [r["story"] for _, r in new_stories(tmp_path, shown)] == ["1", "2"]
+    assert new_stories(tmp_path, shown) == []
+    write(1)  # a resume drops a story written before its checkpoint ...
+    assert new_stories(tmp_path, shown) == []
+    write(2)  # ... and runs it again
+    assert [(n, r["story"]) for n, r in new_stories(tmp_path, shown)] == [("m", "2")]
+    path.write_text("story,steps\n1,10\n2,20\n3")  # a row cut short: skipped for now ...
+    assert new_stories(tmp_path, shown) == []
+    write(3)  # ... and read at the next call
+    assert [r["story"] for _, r in new_stories(tmp_path, shown)] == ["3"]
 
 
 def test_compare_local_then_rerun_skips_and_report(tmp_path, capsys):
@@ -36,14 +57,14 @@ def test_compare_local_then_rerun_skips_and_report(tmp_path, capsys):
         assert (out / f).stat().st_size > 5000
     text = (out / "results.md").read_text()
     assert "simplification / baseline" in text and "| baseline | 2 (2) |" in text
-    # a rerun finds every member finished and trains nothing
     # one line per finished story and member, with its figures, bar or no bar (-q)
     lines = [ln for ln in capsys.readouterr().out.splitlines() if " story 1: " in ln]
     assert sorted(ln.split(" ")[0] for ln in lines) == names, lines
     row = read_csv(out / "baseline_seed0" / "stories.csv")[0]
     line = next(ln for ln in lines if ln.startswith("baseline_seed0 "))
     assert f"{row['episodes']} episodes, {int(row['steps']):,} steps, solved " in line, line
-    assert line.endswith(" learning steps/s"), line
+    assert line.endswith(" learning steps/s of wall time"), line
+    # a rerun finds every member finished and trains nothing
     stamp = (out / "baseline_seed0" / "agent.pt").stat().st_mtime_ns
     assert main(["compare", "smoke", "--seeds", "2", "--out", str(out), "-q", *TINY]) == 0
     assert " story 1: " not in capsys.readouterr().out  # nothing trained, nothing new to say

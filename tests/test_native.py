@@ -61,12 +61,19 @@ def test_one_update_matches_the_torch_update(obs_dim, action_dim, hidden):
             assert float((diff > 1e-6 + 1e-4 * r.abs()).float().mean()) < 0.01
 
 
-@pytest.mark.parametrize("hidden", [(13,), (45,), (80,)])
-def test_the_vector_width_changes_no_bit(monkeypatch, tmp_path, hidden):
+@pytest.fixture(scope="module")
+def two_widths_cache(tmp_path_factory):
+    return tmp_path_factory.mktemp("native_widths")  # the two builds, made once for the module
+
+
+@pytest.mark.parametrize("hidden", [(13,), (45,), (80,), (45, 13)])
+def test_the_vector_width_changes_no_bit(monkeypatch, two_widths_cache, hidden):
     """The kernels work in vectors of 16 floats with AVX-512 and of 8 otherwise. Both builds
     compute the same bits, at widths whose columns split differently into vectors and the
     columns left over (13: none and 13, or 8 and 5; 45: 2 x 16 and 13, or 5 x 8 and 5; 80, in
-    blocks of 4 vectors: 64 and 16, or 2 x 32 and 16)."""
+    blocks of 4 vectors: 64 and 16, or 2 x 32 and 16), and with two hidden layers (the input
+    gradient of a hidden layer, by dot products)."""
+    tmp_path = two_widths_cache
     monkeypatch.setenv("ARM_REACH_CACHE", str(tmp_path))
     flags = native_mod.FLAGS
     runs = []

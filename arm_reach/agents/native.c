@@ -39,14 +39,22 @@ typedef struct {
  * slower on AVX2 (docs/PERFORMANCE.md, session 18). Every kernel's lanes are independent
  * output elements, except the dot products', which keep 16 partial sums whatever VL and add
  * them in one order (`hsum`); and a product's columns left over after the vectors are summed
- * with fmaf, as the vectors' lanes are (native.py has GCC fuse every a += b * c), so that VL
- * changes no bit of the result. */
+ * with MADD, fused as the vectors' lanes are where the machine fuses (native.py has GCC fuse
+ * every a += b * c), so that VL changes no bit of the result. */
 #if defined(ARM_REACH_VL) /* set by a test, to compare the two */
 #define VL ARM_REACH_VL
 #elif defined(__AVX512F__)
 #define VL 16
 #else
 #define VL 8
+#endif
+#if VL != 8 && VL != 16
+#error "VL must be 8 or 16"
+#endif
+#if defined(__FMA__) || defined(__aarch64__)
+#define MADD(a, b, c) fmaf(a, b, c)
+#else /* no fused multiply-add: the vectors' lanes round the product, and so does this */
+#define MADD(a, b, c) ((c) + (a) * (b))
 #endif
 #define DL 16        /* the partial sums of a dot product */
 #define NV (DL / VL) /* vectors that hold them */
@@ -127,7 +135,7 @@ static inline float post1(float s, int op, const float *ref) {
             for (int k = 0; k < K; k++) {                                                     \
                 float wk = W[(size_t)k * O + j];                                              \
                 c += wk;                                                                      \
-                for (int i = 0; i < N; i++) s[i] = fmaf(x[i * xr + k * xs], wk, s[i]);        \
+                for (int i = 0; i < N; i++) s[i] = MADD(x[i * xr + k * xs], wk, s[i]);        \
             }                                                                                 \
             for (int i = 0; i < N; i++)                                                       \
                 out[i * orow + j] = post1(s[i], op, ref + i * orow + j);                      \
@@ -178,8 +186,7 @@ static void row_wide(int K, int O, const float *restrict x, int xs, const float 
         vstore(out + j + 2 * VL, s2);
         vstore(out + j + 3 * VL, s3);
     }
-    /* the columns left: W's rows are still O apart (before session 18 they were read as
-     * O - j apart here, which got the last O mod 4 VL columns wrong) */
+    /* the columns left (W's rows are still O apart) */
     for (; j + VL <= O; j += VL) {
         vf s = {0};
         const float *w = W + j;
@@ -191,7 +198,7 @@ static void row_wide(int K, int O, const float *restrict x, int xs, const float 
     }
     for (; j < O; j++) {
         float s = 0.0f;
-        for (int k = 0; k < K; k++) s = fmaf(x[k * xs], W[(size_t)k * O + j], s);
+        for (int k = 0; k < K; k++) s = MADD(x[k * xs], W[(size_t)k * O + j], s);
         out[j] = s;
     }
 }

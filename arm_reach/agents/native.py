@@ -50,11 +50,13 @@ def _compiler() -> str:
 
 
 def _flags(cc: str) -> list[str]:
+    """FLAGS, and GCC_FLAGS if `cc` is GCC (by its predefined macros: `cc` may be either)."""
     try:
-        version = subprocess.run([cc, "--version"], capture_output=True, text=True).stdout
-    except OSError:
-        version = ""  # the build below says what is wrong with the compiler
-    gcc = "Free Software Foundation" in version and "clang" not in version  # cc may be GCC
+        macros = subprocess.run([cc, "-dM", "-E", "-x", "c", os.devnull], capture_output=True,
+                                text=True, timeout=60).stdout
+    except (OSError, subprocess.TimeoutExpired):
+        macros = ""  # the build below says what is wrong with the compiler
+    gcc = "#define __GNUC__ " in macros and "__clang__" not in macros
     return FLAGS + GCC_FLAGS if gcc else FLAGS
 
 
