@@ -71,10 +71,16 @@ class MemoryBank:
 
     def gather(self, idx: np.ndarray, distance: bool = True) -> Batch:
         """Slots `idx` (members, B) of every member: a (members, B, ...) batch (without the
-        distances unless `distance`: only relabelling reads them)."""
-        m = np.arange(self.members)[:, None]
-        fields = FIELDS if distance else FIELDS[:-1]
-        return Batch(*(getattr(self, f)[m, idx] for f in fields))
+        distances unless `distance`: only relabelling reads them). One `take` of flat rows per
+        field: a few times faster than indexing with two broadcast index arrays, for the same
+        elements (docs/PERFORMANCE.md, session 18)."""
+        rows = (idx + (np.arange(self.members) * self.capacity)[:, None]).ravel()
+        out = []
+        for f in FIELDS if distance else FIELDS[:-1]:
+            a = getattr(self, f)
+            shape = a.shape[2:]  # one transition's
+            out.append(a.reshape(-1, *shape).take(rows, axis=0).reshape(*idx.shape, *shape))
+        return Batch(*out)
 
     def member(self, i: int) -> ReplayMemory:
         return ReplayMemory(self.capacity, self.obs.shape[2], self.action.shape[2], self, i)

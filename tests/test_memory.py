@@ -99,6 +99,22 @@ def test_bank_rows_are_independent_memories():
     assert all(np.array_equal(x, y) for x, y in zip(lean[:5], batch[:5]))
 
 
+def test_a_banks_gather_is_each_members_own_rows():
+    from arm_reach.memory import FIELDS, MemoryBank
+    rng = np.random.default_rng(0)
+    bank = MemoryBank(3, 50, 4, 2)
+    for _ in range(60):  # past the capacity: the rings wrap
+        bank.add(np.arange(3), rng.normal(size=(3, 4)), rng.normal(size=(3, 2)), rng.normal(size=3),
+                 rng.normal(size=(3, 4)), rng.integers(0, 2, 3), rng.random(3))
+    idx = rng.integers(0, 50, (3, 16))
+    batch = bank.gather(idx)
+    for f in FIELDS:
+        want = np.stack([getattr(bank.member(i), f)[idx[i]] for i in range(3)])
+        got = getattr(batch, f)
+        assert got.dtype == want.dtype and got.flags.c_contiguous
+        assert np.array_equal(got, want), f
+
+
 @pytest.mark.parametrize("n", [0, 3, 5])
 def test_append_last_adds_what_add_would_have_added(n):
     source = ReplayMemory(5, 3, 2)
