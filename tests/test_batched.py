@@ -6,9 +6,11 @@ import pytest
 import torch
 
 from arm_reach.config import ConfigError, load_config
+from arm_reach.env import target_layout
 from arm_reach.io import read_csv
 from arm_reach.training import stories
 from arm_reach.training.batched import drive_batched
+from arm_reach.training.evaluation import Evaluator
 from arm_reach.training.lockstep import build_lockstep
 from arm_reach.training.run import build_learner, train
 
@@ -68,6 +70,36 @@ def test_mujoco_warnings_stop_the_batched_run(tmp_path, monkeypatch):
     from arm_reach.errors import UnstableSimulationError
     from arm_reach.training import batched
     counts = iter(range(1000))
-    monkeypatch.setattr(batched._Arm, "warnings", lambda self: next(counts))  # always more
+    monkeypatch.setattr(batched.RawArm, "warnings", lambda self: next(counts))  # always more
     with pytest.raises(UnstableSimulationError, match="the simulation went unstable"):
         train(load_config("smoke", ["story.count=1", "story.max_episodes=1"]), tmp_path / "r")
+
+
+@pytest.mark.parametrize("overrides", [[], ["env.arm=arm_6dof"], ["env.joints=kinematic"],
+                                       ["env.observe_size=true"]])
+def test_the_batched_evaluation_is_the_reference_one(monkeypatch, overrides):
+    """Evaluation on raw MuJoCo (the default) is evaluation through dm_control's
+    Environment.step: the actor sees the same observations, step for step, and the same
+    targets are reached in the same steps (large targets, so that some are)."""
+    config = load_config("smoke", ["curriculum.s_min=0.06", "env.action_deg=5",
+                                   "env.max_steps=60", *overrides])
+    learner = build_learner(config)
+    train_targets, test_targets = target_layout(learner.env.physics, config.layout)
+    evaluator = Evaluator(config, {"train": train_targets, "test": test_targets})
+    act, seen, results = learner.agent.act, {}, {}
+    for engine in ("reference", "batched"):
+        seen[engine] = []
+
+        def spy(obs, log=seen[engine]):
+            log.append(np.array(obs))
+            return act(obs)
+        monkeypatch.setattr(learner.agent, "act", spy)
+        results[engine] = evaluator.run(learner.agent, engine=engine)
+    ref, new = results["reference"], results["batched"]
+    assert len(seen["reference"]) == len(seen["batched"]) > 1
+    assert all(np.array_equal(a, b) for a, b in zip(seen["reference"], seen["batched"]))
+    assert ref.keys() == new.keys()
+    for k, v in ref.items():
+        assert v == new[k] or (v != v and new[k] != new[k]), k  # nan: no success in the set
+    reached = sum(ref["train_per_target"]) + sum(ref["test_per_target"])
+    assert 0 < reached < len(evaluator.targets), reached

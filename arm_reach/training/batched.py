@@ -35,11 +35,11 @@ UNSTABLE = ("the simulation went unstable; see env.arm's timestep and gains, and
             "agent.actor_lr and agent.critic_lr. MuJoCo warned")
 
 
-class _Arm:
-    """Raw MuJoCo handles of one member's physics (views stay valid: MjData is reused)."""
+class RawArm:
+    """Raw MuJoCo handles of one environment's physics (views stay valid: MjData is reused)."""
 
-    def __init__(self, learner: Learner):
-        physics = learner.env.physics
+    def __init__(self, env):
+        physics = env.physics
         ids = physics._ids
         self.physics = physics
         self.model, self.data = physics.model.ptr, physics.data.ptr
@@ -48,7 +48,7 @@ class _Arm:
         self.tip = self.data.site_xpos[ids["fingertip"]]
         self.qidx, self.dofs = ids["qpos"], ids["dofs"]
         self.kinematic = physics.kinematic
-        self.n_sub = learner.env._n_sub_steps
+        self.n_sub = env._n_sub_steps
         self.euler = self.model.opt.integrator != int(mujoco.mjtIntegrator.mjINT_RK4)
 
     def warnings(self) -> int:
@@ -95,7 +95,7 @@ def drive_batched(runs: list[Requests], learners: list[Learner], agent: DDPG,
     if any((lr.local.bank, lr.local.row, lr.main.bank, lr.main.row) != (local, i, main, i)
            for i, lr in enumerate(learners)) or local.members != m:
         raise ValueError("member i of a batched group must hold row i of its memory banks")
-    arms = [_Arm(lr) for lr in learners]
+    arms = [RawArm(lr.env) for lr in learners]
     n_act, obs_dim = agent.action_dim, agent.obs_dim
     lo, hi = arms[0].physics.servo_bounds
     scale = learners[0].env.task._scale

@@ -2,6 +2,9 @@
 
 One environment per target, stepped in lockstep so the actor runs once per step for all.
 Evaluation steps are not learning steps: nothing here touches a memory or an optimiser.
+By default the steps run on raw MuJoCo, as the batched training engine's do (`engine=
+"batched"`), the episode starts through dm_control; `engine="reference"` steps each
+dm_control `Environment`, and `tests/test_batched.py` checks that the two agree.
 """
 
 from __future__ import annotations
@@ -24,9 +27,12 @@ class Evaluator:
         self.seeds = seq.generate_state(len(self.targets))  # one fixed start pose per target
         self.envs = [make_env(config.env.arm, seed=0, config=config.env) for _ in self.targets]
 
-    def run(self, agent: DDPG, on_done: Callable[[int, int], None] | None = None) -> dict:
+    def run(self, agent: DDPG, on_done: Callable[[int, int], None] | None = None,
+            engine: str = "batched") -> dict:
         """Per set: success fraction and mean steps of the successful episodes.
         `on_done(finished, total)` whenever episodes finish."""
+        if engine not in ("batched", "reference"):
+            raise ValueError(f"engine: 'batched' or 'reference', got {engine!r}")
         envs, size = self.envs, self.config.curriculum.s_min
         obs = []
         for env, target, seed in zip(envs, self.targets, self.seeds):
@@ -37,16 +43,22 @@ class Evaluator:
         active = np.ones(len(envs), bool)
         success = np.zeros(len(envs), bool)
         steps = np.zeros(len(envs), int)
+        step = self._raw_steps(obs, size) if engine == "batched" else None
         while active.any():
             idx = np.flatnonzero(active)
             actions = agent.act(obs[idx])
-            for i, a in zip(idx, actions):
-                ts = envs[i].step(a)
-                obs[i] = ts.observation["observation"]
-                steps[i] += 1
-                if ts.last():
-                    active[i] = False
-                    success[i] = ts.discount == 0.0
+            if step is not None:
+                ended, reached = step(idx, actions, steps)
+                active[idx[ended]] = False
+                success[idx[ended]] = reached[ended]
+            else:
+                for i, a in zip(idx, actions):
+                    ts = envs[i].step(a)
+                    obs[i] = ts.observation["observation"]
+                    steps[i] += 1
+                    if ts.last():
+                        active[i] = False
+                        success[i] = ts.discount == 0.0
             if on_done is not None and not active[idx].all():
                 on_done(int((~active).sum()), len(envs))
         out, start = {}, 0
@@ -57,3 +69,43 @@ class Evaluator:
             out[f"{name}_per_target"] = s.astype(int).tolist()
             start += n
         return out
+
+    def _raw_steps(self, obs: np.ndarray, size: float) -> Callable:
+        """A step of the environments `idx` on raw MuJoCo, as `Environment.step` would take it
+        (the task's `before_step`, the physics, the observation written into `obs`, `steps`
+        counted): returns (ended, reached), one each for `idx`."""
+        from dm_control.rl.control import PhysicsError
+
+        from arm_reach.env.physics import distance
+        from arm_reach.env.task import joint_features
+        from arm_reach.training.batched import UNSTABLE, RawArm
+        arms = [RawArm(env) for env in self.envs]
+        lo, hi = arms[0].physics.servo_bounds
+        scale = self.envs[0].task._scale
+        n_joint_feat = 2 * arms[0].physics.n_joints
+        feat = obs[:, n_joint_feat:].copy()  # the target's features: fixed within an episode
+        ctrl = np.array([arm.ctrl for arm in arms])
+        target = np.array([env.physics.target_position() for env in self.envs])
+        warnings = np.array([arm.warnings() for arm in arms])
+        max_steps = self.config.env.max_steps
+
+        def step(idx: np.ndarray, actions, steps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            a = np.clip(np.asarray(actions, float), -1.0, 1.0)
+            ctrl[idx] = np.clip(ctrl[idx] + a * scale, lo, hi)
+            q = np.empty((len(idx), len(arms[0].qidx)))
+            tip = np.empty((len(idx), 3))
+            for j, i in enumerate(idx):
+                arm = arms[i]
+                arm.ctrl[:] = ctrl[i]
+                arm.step()
+                q[j] = arm.qpos[arm.qidx]
+                tip[j] = arm.tip
+            reached = distance(tip, target[idx]) <= size
+            obs[idx] = np.concatenate([joint_features(q), feat[idx]], axis=1)
+            steps[idx] += 1
+            ended = reached | (steps[idx] >= max_steps)
+            for i in idx[ended]:
+                if arms[i].warnings() > warnings[i]:
+                    raise PhysicsError(f"{UNSTABLE}: {arms[i].warned()}")
+            return ended, reached
+        return step
