@@ -90,7 +90,11 @@ class Evaluator:
         max_steps = self.config.env.max_steps
 
         def step(idx: np.ndarray, actions, steps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            a = np.clip(np.asarray(actions, float), -1.0, 1.0)
+            a = np.asarray(actions, float)
+            if not np.isfinite(a).all():  # as the task's before_step refuses them
+                raise ValueError("action: finite numbers in [-1, 1], one per joint; the actor "
+                                 "gave a non-finite one")
+            a = np.clip(a, -1.0, 1.0)
             ctrl[idx] = np.clip(ctrl[idx] + a * scale, lo, hi)
             q = np.empty((len(idx), len(arms[0].qidx)))
             tip = np.empty((len(idx), 3))
