@@ -73,6 +73,21 @@ class RawArm:
         mujoco.mj_step1(m, d)
 
 
+def step_arms(arms: list[RawArm], rows: np.ndarray, ctrl: np.ndarray
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """Set the servo targets `ctrl[i]` of arms `rows`, step their physics, and return their
+    joint positions and fingertips, one row each."""
+    q = np.empty((len(rows), len(arms[0].qidx)))
+    tip = np.empty((len(rows), 3))
+    for j, i in enumerate(rows):
+        arm = arms[i]
+        arm.ctrl[:] = ctrl[i]
+        arm.step()
+        q[j] = arm.qpos[arm.qidx]
+        tip[j] = arm.tip
+    return q, tip
+
+
 def check_group(configs: list[Config]) -> None:
     """Members of one batched group share the agent, the arm and task, and the memory
     settings (they share one network and one memory bank)."""
@@ -148,14 +163,7 @@ def drive_batched(runs: list[Requests], learners: list[Learner], agent: DDPG,
             noise[i] = learners[i].noise_rng.uniform(-sigma[i], sigma[i], n_act)
         a = np.clip(actions[rows] + noise[rows], -1, 1)
         ctrl[rows] = np.clip(ctrl[rows] + a * scale, lo, hi)  # the task's before_step
-        q = np.empty((len(rows), len(arms[0].qidx)))
-        tip = np.empty((len(rows), 3))
-        for j, i in enumerate(rows):
-            arm = arms[i]
-            arm.ctrl[:] = ctrl[i]
-            arm.step()
-            q[j] = arm.qpos[arm.qidx]
-            tip[j] = arm.tip
+        q, tip = step_arms(arms, rows, ctrl)
         dist = distance(tip, target[rows])
         reached = dist <= size[rows]
         reward = np.where(reached, env_cfg.success_reward, -env_cfg.step_penalty)

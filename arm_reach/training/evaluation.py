@@ -78,7 +78,7 @@ class Evaluator:
 
         from arm_reach.env.physics import distance
         from arm_reach.env.task import joint_features
-        from arm_reach.training.batched import UNSTABLE, RawArm
+        from arm_reach.training.batched import UNSTABLE, RawArm, step_arms
         arms = [RawArm(env) for env in self.envs]
         lo, hi = arms[0].physics.servo_bounds
         scale = self.envs[0].task._scale
@@ -96,14 +96,7 @@ class Evaluator:
                                  "gave a non-finite one")
             a = np.clip(a, -1.0, 1.0)
             ctrl[idx] = np.clip(ctrl[idx] + a * scale, lo, hi)
-            q = np.empty((len(idx), len(arms[0].qidx)))
-            tip = np.empty((len(idx), 3))
-            for j, i in enumerate(idx):
-                arm = arms[i]
-                arm.ctrl[:] = ctrl[i]
-                arm.step()
-                q[j] = arm.qpos[arm.qidx]
-                tip[j] = arm.tip
+            q, tip = step_arms(arms, idx, ctrl)
             reached = distance(tip, target[idx]) <= size
             obs[idx] = np.concatenate([joint_features(q), feat[idx]], axis=1)
             steps[idx] += 1
