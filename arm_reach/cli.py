@@ -44,7 +44,7 @@ def cmd_train(args: argparse.Namespace) -> int:
 
     from arm_reach.config import load_config
     from arm_reach.env.layout import set_size
-    from arm_reach.errors import TrainingDiverged
+    from arm_reach.errors import NativeBuildError, TrainingDiverged
     from arm_reach.io import check_out, drop_unbegun
     from arm_reach.training.run import load_run_config, story_order, train
 
@@ -103,13 +103,16 @@ def cmd_train(args: argparse.Namespace) -> int:
     try:
         train(config, run_dir, resume=bool(args.resume), on_episode=on_episode,
               on_story=on_story)
-    except TrainingDiverged as e:
+    except Exception as e:
+        ours = isinstance(e, (TrainingDiverged, NativeBuildError))  # made with one message
         if (run_dir / "checkpoint.pt").is_file():
-            raise type(e)(f"{e}; the finished stories are kept in {run_dir}, but a resume "
-                          "would compute the same run and stop here again: fix the config, "
-                          "and train into a new --out") from None
+            if isinstance(e, TrainingDiverged):
+                raise type(e)(f"{e}; the finished stories are kept in {run_dir}, but a resume "
+                              "would compute the same run and stop here again: fix the "
+                              "config, and train into a new --out") from None
+            raise
         # nothing in it but what this command wrote before a story ended: leave it as found
-        if (made or emptied) and drop_unbegun(run_dir, keep_folder=emptied):
+        if (made or emptied) and drop_unbegun(run_dir, keep_folder=emptied) and ours:
             raise type(e)(f"{e}; no story had finished, and {run_dir} was left as it was "
                           "found") from None
         raise
@@ -548,7 +551,13 @@ def main(argv: list[str] | None = None) -> int:
     if not args.verbose:  # MuJoCo's warnings reach the error message of an unstable run
         logging.getLogger("absl").setLevel(logging.ERROR)
     from arm_reach.config import ConfigError
-    from arm_reach.errors import NativeBuildError, RenderError, RunExistsError, TrainingDiverged
+    from arm_reach.errors import (
+        NativeBuildError,
+        RenderError,
+        RunExistsError,
+        TrainingDiverged,
+        WorkerLost,
+    )
     try:
         try:
             with _sigterm_as_ctrl_c():
@@ -559,6 +568,9 @@ def main(argv: list[str] | None = None) -> int:
     except (RenderError, NativeBuildError) as e:
         print(f"arm-reach {args.command}: error: {e}", file=sys.stderr)
         return 4
+    except WorkerLost as e:
+        print(f"arm-reach {args.command}: error: {e}", file=sys.stderr)
+        return 1
     except (ConfigError, FileNotFoundError, RunExistsError, ValueError) as e:
         print(f"arm-reach {args.command}: error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT

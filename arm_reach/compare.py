@@ -13,12 +13,12 @@ import os
 import time
 import zipfile
 from collections.abc import Callable, Iterator
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, BrokenExecutor, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
 
 from arm_reach.config import Config, ConfigError, load_config, parse_override
-from arm_reach.errors import TrainingDiverged
+from arm_reach.errors import TrainingDiverged, WorkerLost
 from arm_reach.io import drop_unbegun, is_run_dir
 
 log = logging.getLogger(__name__)
@@ -258,8 +258,16 @@ def run_local(todo: list[Member], out: Path, workers: int,
             while pending:
                 finished, pending = wait(pending, timeout=2.0, return_when=FIRST_COMPLETED)
                 for f in finished:
-                    if f.exception() is not None:  # stop the others now, not hours later
-                        raise f.exception()
+                    e = f.exception()
+                    if isinstance(e, BrokenExecutor):  # a worker killed from outside
+                        left = [m.name for m in todo if m.status(out) != "done"]
+                        raise WorkerLost(
+                            "a worker process died without an error of its own (the kernel's "
+                            "out-of-memory killer, or a kill -9?) while running "
+                            f"{', '.join(left)}; finished stories are kept, and the same "
+                            "command resumes the rest") from None
+                    if e is not None:  # stop the others now, not hours later
+                        raise e
                 if on_progress is not None:
                     done = sum(m.status(out) == "done" for m in todo)
                     on_progress(done, min(workers, len(todo) - done))

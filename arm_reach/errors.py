@@ -27,7 +27,13 @@ class RenderError(RuntimeError):
 
 
 class NativeBuildError(RuntimeError):
-    """agent.update: native could not build its C update (no C compiler, or it failed)."""
+    """The update's compiled code cannot be built: agent.update: native's C update, or
+    agent.compile's torch.compile (no C or C++ compiler, or it failed)."""
+
+
+class WorkerLost(RuntimeError):
+    """A worker process of `compare` died without an exception of its own (the kernel's OOM
+    killer, a kill -9): the members it ran lose only their story in progress."""
 
 
 class Terminated(KeyboardInterrupt):

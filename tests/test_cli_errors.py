@@ -4,6 +4,7 @@ input, 4: no OpenGL), no traceback, and nothing left behind."""
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -413,7 +414,6 @@ def test_a_mujoco_gl_value_that_mujoco_refuses_is_one_line(tmp_path, command):
 def _group_alive(pgid: int) -> bool:
     """Whether a process of group `pgid` still runs (a zombie, waiting for its reaper, does
     not: Linux's /proc, fields 3 and 5 of stat)."""
-    from pathlib import Path
     for stat in Path("/proc").glob("[0-9]*/stat"):
         try:
             fields = stat.read_text().rpartition(")")[2].split()
@@ -535,6 +535,83 @@ def test_sigterm_to_compare_alone_stops_its_workers(tmp_path):
     assert code == 143 and not lingering, err
     assert "Traceback" not in err and "terminated (SIGTERM)" in err, err
     assert "the same compare command again resumes" in err
+
+
+def _workers_of(pid):
+    """The multiprocessing workers that process `pid` spawned (from /proc)."""
+    found = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            ppid = int(stat.read_text().rpartition(")")[2].split()[1])
+            cmdline = (stat.parent / "cmdline").read_bytes()
+        except (OSError, ValueError, IndexError):  # gone meanwhile
+            continue
+        if ppid == pid and b"spawn_main" in cmdline:
+            found.append(int(stat.parent.name))
+    return found
+
+
+def test_a_compare_worker_killed_from_outside_is_one_line(tmp_path):
+    """The kernel's OOM killer (here a kill -9) takes a worker: the command says so and what
+    is kept, stops the other worker, and gives no traceback."""
+    import signal
+    import time
+    out = tmp_path / "cmp"
+    long = ["--set", "story.reliable_successes=1000", "--set", "story.max_episodes=100000"]
+    proc = subprocess.Popen([sys.executable, "-m", "arm_reach.cli", "compare", "smoke",
+                             "--seeds", "2", "--out", str(out), "-q", *long],
+                            env={**os.environ, "MUJOCO_GL": "disable"}, start_new_session=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.time() + 120
+        while time.time() < deadline and not list(out.glob("*/config.yaml")):
+            time.sleep(0.05)
+        workers = _workers_of(proc.pid)
+        assert workers, "no worker process found"
+        os.kill(workers[0], signal.SIGKILL)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 1, err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    assert "worker process died" in err and "the same command resumes" in err, err
+    for _ in range(100):
+        if not _group_alive(proc.pid):
+            break
+        time.sleep(0.1)
+    assert not _group_alive(proc.pid)
+
+
+def test_no_cxx_compiler_for_torch_compile_fails_before_any_work(tmp_path, capsys,
+                                                                  monkeypatch):
+    from torch._inductor import config as inductor
+    monkeypatch.setattr(inductor.cpp, "cxx", ("/no/such/g++",))
+    run = tmp_path / "run"
+    assert main(["train", "smoke", "--set", "agent.update=torch", "--set", "agent.compile=true",
+                 "--out", str(run)]) == 4
+    err = capsys.readouterr().err
+    assert "agent.compile" in err and "g++" in err and "agent.compile: false" in err, err
+    assert not run.exists()
+
+
+def test_a_cxx_compiler_that_fails_at_the_first_update_leaves_nothing(tmp_path):
+    """One that answers --version but cannot build: torch.compile fails seconds in, at the
+    first update; the run folder goes, as no story had finished."""
+    fake = tmp_path / "fake-g++"
+    fake.write_text('#!/bin/sh\n[ "$1" = --version ] && echo "g++ 12" && exit 0\n'
+                    'echo "cannot build" >&2; exit 1\n')
+    fake.chmod(0o755)
+    run = tmp_path / "run"
+    out = subprocess.run([sys.executable, "-m", "arm_reach.cli", "train", "smoke", "--set",
+                          "agent.update=torch", "--set", "agent.compile=true", "--out", str(run),
+                          "-q"], capture_output=True, text=True, timeout=300,
+                         env={**os.environ, "MUJOCO_GL": "disable", "CXX": str(fake),
+                              "TORCHINDUCTOR_CACHE_DIR": str(tmp_path / "inductor")})
+    assert out.returncode == 4, out.stderr
+    assert "Traceback" not in out.stderr and "agent.compile: false" in out.stderr, out.stderr
+    assert "no story had finished" in out.stderr
+    assert not run.exists()
 
 
 def test_evaluating_a_shipped_agent_writes_to_the_current_folder(tmp_path, monkeypatch, capsys):

@@ -9,6 +9,7 @@ M = 1, just (B, ...). A checkpoint carries the config needed to rebuild it.
 from __future__ import annotations
 
 import math
+import sys
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -19,7 +20,7 @@ from arm_reach.agents import losses, native
 from arm_reach.agents.adam import AdamState, adam_step
 from arm_reach.agents.networks import MLP, backward, forward, init_mlp
 from arm_reach.config import AgentConfig, Config, ConfigError, from_dict, to_dict
-from arm_reach.errors import NonFiniteLossError
+from arm_reach.errors import NativeBuildError, NonFiniteLossError
 from arm_reach.io import atomic_torch_save, load_torch
 from arm_reach.resources import physical_memory
 
@@ -160,12 +161,39 @@ def check_device(config: AgentConfig) -> None:
                           f"{' '.join(f'cuda:{i}' for i in range(count))}")
 
 
+COMPILE_ADVICE = ("install a C++ compiler (g++, or name one in CXX), or set agent.compile: false "
+                  "(the same update, run eagerly: a few times slower)")
+
+
+def check_compile() -> None:
+    """torch.compile builds the update with a C++ compiler: fail now if it finds none that
+    runs, rather than at the first update, seconds into the run."""
+    try:
+        from torch._inductor.cpp_builder import get_cpp_compiler
+    except ImportError:  # another torch's layout: a failure would show at the first update
+        return
+    try:
+        get_cpp_compiler()
+    except Exception:  # noqa: BLE001 (torch's InvalidCxxCompiler, or the probe failing)
+        raise NativeBuildError("agent.compile: true, but torch.compile finds no C++ compiler "
+                               f"that runs here; {COMPILE_ADVICE}") from None
+
+
+def _build_failed(e: BaseException) -> bool:
+    """Whether `e` is torch.compile failing to build (its C++ compile, at the first update);
+    torch._dynamo is looked up, not imported: only a compiled update has loaded it."""
+    exc = sys.modules.get("torch._dynamo.exc")
+    return exc is not None and isinstance(e, exc.BackendCompilerFailed)
+
+
 def check_update(config: AgentConfig) -> None:
     """Fail now, before any work, if the device is not here (`check_device`) or the update
-    needs a C build that cannot be made."""
+    needs a C or C++ build that cannot be made."""
     check_device(config)
     if uses_native(config):
         native.library()
+    elif config.compile:
+        check_compile()
 
 
 class DDPG:
@@ -246,10 +274,17 @@ class DDPG:
         on = (self._all_on if mask is None else
               torch.as_tensor(np.asarray(mask, np.float32), device=self.device))
         with subnormals_flushed():
-            c_loss, a_loss = self._learn(self.actor, self.critic, self.actor_target,
-                                         self.critic_target, self.actor_opt, self.critic_opt,
-                                         obs, action, reward, next_obs, terminal, on,
-                                         self.config)
+            try:
+                c_loss, a_loss = self._learn(self.actor, self.critic, self.actor_target,
+                                             self.critic_target, self.actor_opt,
+                                             self.critic_opt, obs, action, reward, next_obs,
+                                             terminal, on, self.config)
+            except RuntimeError as e:
+                if not _build_failed(e):
+                    raise
+                first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+                raise NativeBuildError(f"agent.compile: torch.compile could not build the "
+                                       f"update ({first}); {COMPILE_ADVICE}") from None
         checked = c_loss + a_loss if mask is None else (c_loss + a_loss)[on > 0]
         if not math.isfinite(float(checked.sum())):  # NaN and inf propagate
             raise NonFiniteLossError(f"non-finite loss (critic {c_loss.tolist()}, "
