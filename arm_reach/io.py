@@ -53,6 +53,32 @@ def _naming(path: Path) -> Iterator[None]:
         raise type(e)(e.errno, e.strerror, str(path)) from None
 
 
+@contextlib.contextmanager
+def run_lock(run_dir: Path) -> Iterator[None]:
+    """Hold an exclusive lock on the folder `run_dir` (flock on the folder itself: no file is
+    added) while a process trains in it; a second process that would train the same run (a
+    requeued job's resume beside the first, a train --resume of a member that a compare is
+    running) is refused. The lock goes with the process, however it ends. Where the file
+    system cannot lock (or fcntl is missing), no lock."""
+    try:
+        import fcntl
+        fd = os.open(run_dir, os.O_RDONLY)
+    except (ImportError, OSError):
+        yield
+        return
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise ValueError(f"{run_dir} is in use: another arm-reach process (a train or a "
+                             "compare) is training this run; wait for it, or stop it") from None
+        except OSError:  # a file system without locks (some network mounts)
+            pass
+        yield
+    finally:
+        os.close(fd)  # closing releases the lock
+
+
 # the files a run directory holds (`training.run`), which no other command may write over
 RUN_FILES = ("config.yaml", "episodes.csv", "stories.csv", "checkpoint.pt", "agent.pt",
              "metrics.json", "progress.json")

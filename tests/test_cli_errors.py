@@ -583,6 +583,35 @@ def test_a_compare_worker_killed_from_outside_is_one_line(tmp_path):
     assert not _group_alive(proc.pid)
 
 
+def test_a_run_that_another_process_trains_is_not_trained_twice(tmp_path, capsys):
+    """A requeued job's resume beside the first (or train --resume of a compare's member):
+    refused in one line, and the first process's run is left to it."""
+    import signal
+    import time
+    run = tmp_path / "run"
+    long = ["--set", "story.reliable_successes=1000", "--set", "story.max_episodes=100000"]
+    proc = subprocess.Popen([sys.executable, "-m", "arm_reach.cli", "train", "smoke", "--out",
+                             str(run), "-q", *long], env={**os.environ, "MUJOCO_GL": "disable"},
+                            start_new_session=True, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.time() + 120
+        while time.time() < deadline and not (run / "progress.json").exists():
+            time.sleep(0.05)
+        before = files(run)
+        assert main(["train", "--resume", str(run), "-q"]) == 2
+        assert proc.poll() is None  # the first one trains on
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    err = capsys.readouterr().err
+    assert "is in use" in err and str(run) in err and len(err.strip().splitlines()) == 1, err
+    assert set(before) <= set(files(run))
+    from arm_reach.io import run_lock
+    with run_lock(run):  # free once that process is gone
+        pass
+
+
 def test_no_cxx_compiler_for_torch_compile_fails_before_any_work(tmp_path, capsys,
                                                                   monkeypatch):
     from torch._inductor import config as inductor

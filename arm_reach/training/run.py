@@ -59,6 +59,7 @@ from arm_reach.io import (
     check_out,
     load_torch,
     read_csv,
+    run_lock,
     runs_in,
     write_csv,
 )
@@ -389,8 +390,36 @@ def run_member(learner: Learner, run_dir: Path, resume: bool = False,
                on_story: Callable[[dict], None] | None = None,
                stop: Callable[[], bool] | None = None) -> Requests:
     """The run as a generator of agent requests (see `training.stories`); returns run_dir.
-    If `stop()` is true at a story boundary, it returns there, unfinished and resumable."""
-    run_dir, config = Path(run_dir), learner.config
+    If `stop()` is true at a story boundary, it returns there, unfinished and resumable.
+    It holds `run_lock(run_dir)` from its first request to its end: one process a run."""
+    run_dir = Path(run_dir)
+    if not resume:
+        _check_new(run_dir, learner.config)
+        run_dir.mkdir(parents=True, exist_ok=True)
+    with run_lock(run_dir):
+        if not resume and any(run_dir.iterdir()):  # another process began it meanwhile
+            _check_new(run_dir, learner.config)
+        return (yield from _stories(learner, run_dir, resume, on_episode, on_story, stop))
+
+
+def _check_new(run_dir: Path, config: Config) -> None:
+    """Refuse to start a new run in `run_dir` unless it is a new or empty folder."""
+    if run_dir.exists() and not run_dir.is_dir():
+        raise RunExistsError(f"{run_dir} exists and is a file; the run directory must be a "
+                             "new or empty folder")
+    if run_dir.exists() and any(run_dir.iterdir()):
+        hint = ("use --resume to continue it" if (run_dir / "config.yaml").is_file() else
+                "it is not a run directory (no config.yaml): give a new or empty folder")
+        raise RunExistsError(f"{run_dir} exists and is not empty; {hint}")
+    check_sizes(config)
+
+
+def _stories(learner: Learner, run_dir: Path, resume: bool,
+             on_episode: Callable[[dict], None] | None,
+             on_story: Callable[[dict], None] | None,
+             stop: Callable[[], bool] | None) -> Requests:
+    """`run_member`'s body, in the locked folder `run_dir` (made already for a new run)."""
+    config = learner.config
     train_targets, test_targets = target_layout(learner.env.physics, config.layout)
     order = story_order(config, len(train_targets))
     sets = {k: v for k, v in (("train", train_targets), ("test", test_targets))
@@ -443,15 +472,6 @@ def run_member(learner: Learner, run_dir: Path, resume: bool = False,
                                  "checkpoint.pt back, or train a new run with --out")
         log.info("resuming %s at story %d", run_dir, start)
     else:
-        if run_dir.exists() and not run_dir.is_dir():
-            raise RunExistsError(f"{run_dir} exists and is a file; the run directory must be a "
-                                 "new or empty folder")
-        if run_dir.exists() and any(run_dir.iterdir()):
-            hint = ("use --resume to continue it" if (run_dir / "config.yaml").is_file() else
-                    "it is not a run directory (no config.yaml): give a new or empty folder")
-            raise RunExistsError(f"{run_dir} exists and is not empty; {hint}")
-        check_sizes(config)
-        run_dir.mkdir(parents=True, exist_ok=True)
         atomic_write_text(run_dir / "config.yaml", dump_config(config))
 
     t_run = time.perf_counter() - wall0
