@@ -338,7 +338,12 @@ def _convert(tp: Any, value: Any, key: str) -> Any:
         args = typing.get_args(tp)
         if value is None and type(None) in args:
             return None
-        return _convert(next(a for a in args if a is not type(None)), value, key)
+        try:
+            return _convert(next(a for a in args if a is not type(None)), value, key)
+        except ConfigError as e:
+            if type(None) not in args:
+                raise
+            raise ConfigError(f"{e}; or null (written null or ~)") from None
     if origin is tuple:
         if not isinstance(value, (list, tuple)):
             raise ConfigError(f"{key}: expected a {_type_name(tp)}, got {show(value)}")

@@ -19,7 +19,9 @@ from arm_reach.io import atomic_write_text, check_out, read_csv
 FIGURES = ("figure4_target_size.png", "figure5_train_success.png", "figure6_test_success.png",
            "figure7_cum_steps.png", "figure8_reliability.png", "figure9_solved.png")
 COLORS = {"baseline": "tab:gray", "simplification": "tab:blue"}
-_NAME = re.compile(r"^(?P<condition>[a-z_]+)_seed(?P<seed>\d+)$")
+# a comparison's members: CONDITION_seedN, for compare's two conditions (not any *_seedN: a
+# folder of train's outputs, such as jaco_baseline_seed0, is not a comparison)
+_NAME = re.compile(rf"^(?P<condition>{'|'.join(COLORS)})_seed(?P<seed>\d+)$")
 
 
 # the columns the report reads: "number", "number or empty" (not evaluated), or "text"
@@ -88,7 +90,12 @@ def load_runs(out: Path) -> dict[str, list[dict]]:
         if run["stories"] or run["done"]:  # (a finished run with none is refused below)
             runs[m["condition"]].append({"seed": int(m["seed"]), **run})
     if not runs:
-        raise FileNotFoundError(f"{out}: no run directories (CONDITION_seedN/stories.csv)")
+        if (Path(out) / "config.yaml").is_file():
+            raise FileNotFoundError(f"{out}: one run directory, not a comparison folder; report "
+                                    "reads the folder that compare wrote (its baseline_seedN "
+                                    "and simplification_seedN)")
+        raise FileNotFoundError(f"{out}: no run directories (baseline_seedN or "
+                                "simplification_seedN, with stories.csv)")
     return dict(runs)
 
 
@@ -300,6 +307,9 @@ def _rules(runs: dict) -> str:
             except yaml.YAMLError as e:
                 raise ConfigError(f"{path}: not valid YAML ({yaml_problem(e)}); the run's "
                                   "config is damaged") from None
+            except UnicodeDecodeError as e:
+                raise ConfigError(f"{path}: not UTF-8 text ({e.reason} at byte {e.start}); the "
+                                  "run's config is damaged") from None
             st = (data.get("story") if isinstance(data, dict) else None) or {}
             if not isinstance(st, dict):
                 raise ConfigError(f"{path}: story: expected a mapping; the run's config is "

@@ -69,6 +69,11 @@ def resolve_agent(source: str | Path) -> Path:
             if runs and not (Path(source) / "config.yaml").is_file():
                 raise FileNotFoundError(f"{source}: a folder of runs (a comparison's?), not a "
                                         f"run directory; give one of its runs, e.g. {runs[0]}")
+            saved = sorted((Path(source) / "checkpoints").glob("story_*.pt"))
+            if saved:
+                raise FileNotFoundError(f"{source}: no agent.pt: the run is not finished; its "
+                                        "agent as it was at each story's end is in "
+                                        f"checkpoints/, the latest {saved[-1]}")
             raise FileNotFoundError(f"{source}: no agent.pt (is the run finished?)")
         return path
     if path.is_file():

@@ -35,6 +35,9 @@ def case(tmp_path):
     (src / "nobase.yaml").write_text("base: nosuch.yaml\n")
     (src / "intkey.yaml").write_text("1: 2\nfoo: 3\n")
     (src / "latin1.yaml").write_bytes("env:\n  arm: \xe9\n".encode("latin-1"))
+    # train's own outputs (ARM_CONDITION_seedN), which are not a comparison's members
+    (src / "jaco_runs" / "jaco_baseline_seed0").mkdir(parents=True)
+    (src / "jaco_runs" / "jaco_baseline_seed0" / "stories.csv").write_text("story,steps\n")
     # a run that lost its checkpoint.pt after two stories
     lost = src / "lost_checkpoint"
     lost.mkdir()
@@ -73,6 +76,11 @@ def case(tmp_path):
             (run / "config.yaml").write_text(config)
         if done:
             (run / "agent.pt").write_bytes(b"an agent")
+    latin = src / "latin1_config" / "baseline_seed0"
+    latin.mkdir(parents=True)
+    (latin / "stories.csv").write_text(header + row)
+    (latin / "episodes.csv").write_text(episodes)
+    (latin / "config.yaml").write_bytes("seed: 0\nenv:\n  arm: \xe9\n".encode("latin-1"))
     (src / "not_finite" / "baseline_seed0").mkdir(parents=True)
     (src / "not_finite" / "baseline_seed0" / "stories.csv").write_text(
         header + "1,1,nan,10,1,0.5,0.5,1.0\n")
@@ -125,6 +133,11 @@ CASES = [  # (argv, exit code, what the message must name)
      "agent.compile: expected bool, got 'yes'"),
     (["train", "smoke", "--out", "{tmp}/run", "--set", "story.end_rule=streak"], 2,
      "story.end_rule"),
+    (["train", "smoke", "--out", "{tmp}/run", "--set", "story.count=None"], 2,
+     "story.count: expected int, got 'None'; or null (written null or ~)"),
+    (["report", "{in}/latin1_config"], 2, "config.yaml: not UTF-8 text"),
+    (["report", "{in}/jaco_runs"], 2, "no run directories (baseline_seedN or "),
+    (["report", "{in}/lost_checkpoint"], 2, "one run directory, not a comparison folder"),
     (["evaluate", "arm_2dof_simplification", "--out", "{in}"], 2, "--out"),
     (["evaluate", "{tmp}/no_such_run"], 2, "no_such_run"),
     (["compare", "smoke", "--workers", "0", "--out", "{tmp}/cmp"], 2, "--workers"),

@@ -441,3 +441,43 @@ def test_an_empty_recording_is_named_as_one(tmp_path):
     (tmp_path / "story_0001.npz").write_bytes(b"")
     with pytest.raises(ValueError, match="story_0001.npz: not a readable recording"):
         load_traces(tmp_path / "story_0001.npz")
+
+
+def test_an_unfinished_run_given_to_evaluate_points_to_its_story_agents(stopped, capsys):
+    code, err = run_cli(capsys, "evaluate", stopped)
+    assert code == 2
+    one_line(err, "the run is not finished", str(stopped / "checkpoints" / "story_0001.pt"))
+    code, err = run_cli(capsys, "evaluate", stopped / "checkpoint.pt")
+    assert code == 2
+    one_line(err, "a run's resume checkpoint, not an agent file", "story_NNNN.pt")
+
+
+@pytest.mark.parametrize("key,value", [("wall_s", "12 s"), ("wall_s", None),
+                                       ("final_eval", [1, 2])])
+def test_a_resume_checkpoint_field_of_the_wrong_type_is_named(stopped, capsys, key, value):
+    state = torch.load(stopped / "checkpoint.pt", weights_only=False)
+    state[key] = value
+    torch.save(state, stopped / "checkpoint.pt")
+    rows = (stopped / "stories.csv").read_text()
+    code, err = run_cli(capsys, "train", "--resume", stopped, "-q")
+    assert code == 2
+    one_line(err, "checkpoint.pt: not a resume checkpoint", f"{key} is {type(value).__name__}")
+    assert (stopped / "stories.csv").read_text() == rows
+
+
+def test_a_recording_that_is_not_an_archive_or_is_corrupt_is_named(tmp_path):
+    import numpy as np
+
+    from arm_reach.training.recording import load_traces
+    path = tmp_path / "story_0001.npz"
+    with open(path, "wb") as f:
+        np.save(f, np.zeros(3))  # one array, under an archive's name
+    with pytest.raises(ValueError, match="story_0001.npz: not a readable recording"):
+        load_traces(path)
+    np.savez_compressed(path, n=1, **{"0/qpos": np.arange(5000.0)})
+    data = bytearray(path.read_bytes())
+    start = data.index(b"0/qpos.npy") + 200  # inside the deflated array
+    data[start:start + 64] = bytes(64)
+    path.write_bytes(bytes(data))
+    with pytest.raises(ValueError, match="story_0001.npz: not a readable recording"):
+        load_traces(path)

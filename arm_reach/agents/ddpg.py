@@ -354,6 +354,10 @@ def save_agent(path: Path, agent: DDPG, config: Config, metrics: dict | None = N
 def load_agent(path: str | Path, device: str = "cpu") -> tuple[DDPG, Config]:
     path = Path(path)
     data = load_torch(path, "an arm-reach agent", device)
+    if isinstance(data, dict) and "next_story" in data and "format" not in data:
+        raise ValueError(f"{path}: a run's resume checkpoint, not an agent file; the agent as it "
+                         f"was at each story's end is in {path.parent / 'checkpoints'}/"
+                         "story_NNNN.pt, the finished run's in agent.pt")
     if not isinstance(data, dict) or data.get("format") != CHECKPOINT_FORMAT:
         raise ValueError(f"{path}: not an arm-reach agent (expected format {CHECKPOINT_FORMAT})")
     missing = [k for k in ("config", "obs_dim", "action_dim", "agent") if k not in data]

@@ -4,7 +4,6 @@ rendered afterwards: recording needs no OpenGL and costs one small copy per step
 from __future__ import annotations
 
 import io
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -40,13 +39,16 @@ def save_traces(path: Path, traces: list[EpisodeTrace]) -> None:
 
 def load_traces(path: Path) -> list[EpisodeTrace]:
     try:
-        with np.load(path) as z:
+        z = np.load(path)
+        if not isinstance(z, np.lib.npyio.NpzFile):
+            raise ValueError("one array, not an .npz archive")
+        with z:
             return [EpisodeTrace(qpos=list(z[f"{i}/qpos"]),
                                  target_position=z[f"{i}/target_position"],
                                  target_size=float(z[f"{i}/target_size"]),
                                  success=bool(z[f"{i}/success"]), caption=str(z[f"{i}/caption"]))
                     for i in range(int(z["n"]))]
-    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as e:
+    except Exception as e:  # noqa: BLE001 damage fails in many ways: zip, zlib, npy header
         raise ValueError(f"{path}: not a readable recording ({type(e).__name__}: {e}); it is "
                          "written by train for the stories in recording.stories") from None
 

@@ -444,6 +444,12 @@ def _stories(learner: Learner, run_dir: Path, resume: bool,
                 raise ValueError(f"{ckpt}: not a resume checkpoint (no story number); it is "
                                  "written by train at each story's end")
             _check_trained_with(run_dir, state, config)
+            for key, kind in (("wall_s", (int, float)), ("final_eval", dict)):
+                if key in state and (not isinstance(state[key], kind)
+                                     or isinstance(state[key], bool)):
+                    raise ValueError(f"{ckpt}: not a resume checkpoint ({key} is "
+                                     f"{type(state[key]).__name__}); it is written by train at "
+                                     "each story's end")
             try:
                 start, wall0 = state["next_story"], state["wall_s"]
                 _restore(learner, state)
