@@ -105,6 +105,10 @@ def cmd_train(args: argparse.Namespace) -> int:
               on_story=on_story)
     except Exception as e:
         ours = isinstance(e, (TrainingDiverged, NativeBuildError))  # made with one message
+        if isinstance(e, NativeBuildError) and args.resume:
+            raise NativeBuildError(f"{e}; but a run resumes only with the config it began with "
+                                   f"({run_dir / 'config.yaml'}): resume it where that compiler "
+                                   "is, or train anew with the change") from None
         if (run_dir / "checkpoint.pt").is_file():
             if isinstance(e, TrainingDiverged):
                 raise type(e)(f"{e}; the finished stories are kept in {run_dir}, but a resume "

@@ -22,6 +22,8 @@ import threading
 from collections.abc import Callable
 from pathlib import Path
 
+from arm_reach.errors import TrainingDiverged, WorkerLost
+
 INSTALL_HINT = ("--backend ray needs Ray: pip install 'arm-reach[ray]' (or pip install ray), "
                 "then start a cluster with `ray start --head` and let workers join it")
 
@@ -48,8 +50,11 @@ def _unpack(data: bytes, folder: Path) -> None:
         raise
 
 
-def train_packed(config_dict: dict, partial: bytes | None) -> bytes:
-    """Runs on a Ray worker: train (or resume) in a scratch folder, return it packed."""
+def train_packed(config_dict: dict, partial: bytes | None
+                 ) -> tuple[bytes | None, Exception | None]:
+    """Runs on a Ray worker: train (or resume) in a scratch folder; returns it packed, and
+    the error that stopped it, if one did (then the folder only if a story had finished, so
+    that the stories of this sitting are kept)."""
     import os
     os.environ.setdefault("MUJOCO_GL", "disable")
     from arm_reach.config import from_dict
@@ -58,8 +63,27 @@ def train_packed(config_dict: dict, partial: bytes | None) -> bytes:
         run_dir = Path(scratch) / "run"
         if partial is not None:
             _unpack(partial, run_dir)
-        train(from_dict(config_dict), run_dir, resume=partial is not None)
-        return _pack(run_dir)
+        try:
+            train(from_dict(config_dict), run_dir, resume=partial is not None)
+        except Exception as e:  # noqa: BLE001 said by the driver, member by member
+            return (_pack(run_dir) if (run_dir / "checkpoint.pt").is_file() else None), e
+        return _pack(run_dir), None
+
+
+def members_failed(failed: list[tuple[str, BaseException]]) -> Exception:
+    """One error for the members that failed on the cluster, each named with the first line
+    of its own error: a divergence (a rerun would compute the same) before bad input, before
+    the cluster's own failures (a node lost), which a rerun retries."""
+    causes = [(name, getattr(e, "cause", None) or e) for name, e in failed]  # RayTaskError's
+    text = "; ".join(f"{name}: {(str(c).strip().splitlines() or [type(c).__name__])[0]}"
+                     for name, c in causes)
+    if any(isinstance(c, TrainingDiverged) for _, c in causes):
+        return TrainingDiverged(text)
+    if all(isinstance(c, (ValueError, FileNotFoundError)) for _, c in causes):
+        return ValueError(f"{text} (on the cluster's workers: an env.arm file must lie where "
+                          "they can read it)")
+    return WorkerLost(f"Ray members failed ({text}); finished stories are kept, and the same "
+                      "command retries them")
 
 
 PROBE_TIMEOUT_S = 5.0
@@ -135,15 +159,20 @@ def run_ray(todo: list, out: Path, address: str | None,
         pending = list(refs)
         while pending:
             ready, pending = ray.wait(pending, num_returns=1, timeout=2.0)
-            for ref in ready:
+            for ref in ready:  # keep the others; report every failure at the end
                 try:
-                    _unpack(ray.get(ref), out / refs[ref].name)
+                    packed, error = ray.get(ref)
+                except Exception as e:  # noqa: BLE001 the task lost (its node), or Ray's
+                    packed, error = None, e
+                if packed is not None:
+                    _unpack(packed, out / refs[ref].name)
+                if error is None:
                     done += 1
-                except Exception as e:  # keep the others; report every failure at the end
-                    failed.append(f"{refs[ref].name}: {type(e).__name__}: {e}")
+                else:
+                    failed.append((refs[ref].name, error))
             if on_progress is not None:  # Ray decides how many run at once; report what waits
                 on_progress(done, len(pending))
         if failed:
-            raise RuntimeError("Ray members failed (rerun to retry them): " + "; ".join(failed))
+            raise members_failed(failed)
     finally:
         ray.shutdown()

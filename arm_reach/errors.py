@@ -32,8 +32,9 @@ class NativeBuildError(RuntimeError):
 
 
 class WorkerLost(RuntimeError):
-    """A worker process of `compare` died without an exception of its own (the kernel's OOM
-    killer, a kill -9): the members it ran lose only their story in progress."""
+    """A worker of `compare` died without an error of the run's own: a local process (the
+    kernel's OOM killer, a kill -9) or a Ray task (its node lost). Its members lose only
+    their story in progress."""
 
 
 class Terminated(KeyboardInterrupt):

@@ -53,6 +53,25 @@ def _naming(path: Path) -> Iterator[None]:
         raise type(e)(e.errno, e.strerror, str(path)) from None
 
 
+def drop_stale_temporaries(run_dir: Path) -> list[Path]:
+    """Remove what a killed write left in `run_dir`: `atomic_path`'s temporaries of the run's
+    own files (.NAME.XXXXXXXX.tmp beside NAME), which only a process killed in the middle of
+    a write leaves. Call it holding `run_lock`, when no write of the run's is under way.
+    Returns what it removed."""
+    own = re.compile(r"\.(?P<name>.+)\.[a-z0-9_]{8}\.tmp")
+    kinds = {"": set(RUN_FILES), "checkpoints": r"story_\d+\.pt", "recordings": r"story_\d+\.npz"}
+    gone = []
+    for sub, names in kinds.items():
+        folder = Path(run_dir) / sub
+        for p in folder.glob(".*.tmp") if folder.is_dir() else ():
+            m = own.fullmatch(p.name)
+            if m and p.is_file() and (m["name"] in names if isinstance(names, set)
+                                      else re.fullmatch(names, m["name"])):
+                p.unlink(missing_ok=True)
+                gone.append(p)
+    return gone
+
+
 @contextlib.contextmanager
 def run_lock(run_dir: Path) -> Iterator[None]:
     """Hold an exclusive lock on the folder `run_dir` (flock on the folder itself: no file is

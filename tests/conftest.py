@@ -77,3 +77,15 @@ def assert_same_agent(a: Path, b: Path) -> None:
     ta, tb = (tensors(torch.load(p, weights_only=False)["agent"]) for p in (a, b))
     assert len(ta) == len(tb) > 0
     assert all(torch.equal(x, y) for x, y in zip(ta, tb))
+
+
+def unstable_arm(tmp_path):
+    """The 2-DoF arm with a servo too stiff for its Euler step: MuJoCo warns in the first
+    episode (NaN acceleration), on every seed."""
+    from arm_reach.resources import data_dir
+    xml = (data_dir("assets") / "arm_2dof.xml").read_text()
+    xml = xml.replace('integrator="implicitfast"', 'integrator="Euler"').replace(
+        'timestep="0.002"', 'timestep="0.01"').replace('kp="2" dampratio="1"', 'kp="1e9"')
+    path = tmp_path / "unstable.xml"
+    path.write_text(xml)
+    return path

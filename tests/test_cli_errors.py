@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from conftest import unstable_arm
 
 from arm_reach.cli import main
 from arm_reach.config import dump_config, load_config
@@ -783,24 +784,13 @@ def test_a_cuda_index_past_the_devices_is_refused(tmp_path, capsys, monkeypatch)
     assert not out.exists()
 
 
-def _unstable_arm(tmp_path):
-    """The 2-DoF arm with a servo too stiff for its Euler step: MuJoCo warns in the first
-    episode (NaN acceleration), on every seed."""
-    xml = (data_dir("assets") / "arm_2dof.xml").read_text()
-    xml = xml.replace('integrator="implicitfast"', 'integrator="Euler"').replace(
-        'timestep="0.002"', 'timestep="0.01"').replace('kp="2" dampratio="1"', 'kp="1e9"')
-    path = tmp_path / "unstable.xml"
-    path.write_text(xml)
-    return path
-
-
 @pytest.mark.parametrize("argv", [
     ["train", "smoke"],
     ["compare", "smoke", "--seeds", "1", "--conditions", "baseline", "--workers", "1"],
     ["compare", "smoke", "--seeds", "2", "--lockstep", "--workers", "1"],
 ], ids=["train", "compare", "compare --lockstep"])
 def test_an_unstable_simulation_stops_in_one_line_and_leaves_nothing(tmp_path, capsys, argv):
-    arm = _unstable_arm(tmp_path)
+    arm = unstable_arm(tmp_path)
     before = files(tmp_path)
     out = tmp_path / "out"
     assert main([*argv, "--out", str(out), "-q", "--set", f"env.arm={arm}"]) == 3
@@ -817,7 +807,7 @@ def test_an_unstable_simulation_stops_in_one_line_and_leaves_nothing(tmp_path, c
 def test_an_unstable_run_says_one_line_on_the_real_stderr(tmp_path):
     """As a user's shell shows it: MuJoCo's own warning (logged through absl) is not printed
     beside the error that quotes it (pytest's log capture would hide it in-process)."""
-    arm = _unstable_arm(tmp_path)
+    arm = unstable_arm(tmp_path)
     proc = subprocess.run([sys.executable, "-m", "arm_reach.cli", "train", "smoke", "--out",
                            str(tmp_path / "run"), "-q", "--set", f"env.arm={arm}"],
                           env={**os.environ, "MUJOCO_GL": "disable"}, capture_output=True,

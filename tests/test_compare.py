@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 import torch
-from conftest import assert_same_agent
+from conftest import assert_same_agent, unstable_arm
 
 from arm_reach.cli import main
 from arm_reach.compare import members, new_stories, steps_done
@@ -198,6 +198,11 @@ ip link set lo up
 trap '"{bindir}/ray" stop --force > /dev/null 2>&1' EXIT
 "{sys.executable}" -m arm_reach.cli compare smoke --seeds 1 --out "{out}" --backend ray \\
     --address 127.0.0.1:6390 -q --set story.count=1 --set story.max_episodes=4
+set +e  # a member that diverges on the cluster
+"{sys.executable}" -m arm_reach.cli compare smoke --seeds 1 --conditions baseline -q \\
+    --out "{tmp_path}/unstable" --backend ray --address 127.0.0.1:6390 \\
+    --set env.arm="{unstable_arm(tmp_path)}" 2> "{tmp_path}/unstable.err"
+echo $? > "{tmp_path}/unstable.rc"
 """)
     subprocess.run(["ip", "netns", "add", ns], check=True)
     try:
@@ -209,6 +214,31 @@ trap '"{bindir}/ray" stop --force > /dev/null 2>&1' EXIT
     for name in ("baseline_seed0", "simplification_seed0"):
         assert (out / name / "agent.pt").is_file() and (out / name / "stories.csv").is_file()
     assert (out / "results.md").is_file()
+    err = (tmp_path / "unstable.err").read_text().strip()
+    assert (tmp_path / "unstable.rc").read_text().strip() == "3", err
+    # (Ray's own log may say, before it, that this namespace has no route out)
+    last = err.splitlines()[-1]
+    assert "Traceback" not in err and last.startswith("arm-reach compare: training stopped:"), err
+    assert "baseline_seed0: the simulation went unstable" in last, err
+
+
+def test_members_failing_on_a_cluster_are_one_error_of_the_right_kind():
+    from arm_reach.distributed import members_failed
+    from arm_reach.errors import TrainingDiverged, WorkerLost
+
+    class Wrapped(Exception):  # as Ray's RayTaskError holds the task's own error
+        def __init__(self, cause):
+            super().__init__("Traceback (most recent call last):\n  ...")
+            self.cause = cause
+
+    e = members_failed([("baseline_seed0", Wrapped(TrainingDiverged("non-finite loss\nmore"))),
+                        ("baseline_seed1", Wrapped(ValueError("env.arm: no such file")))])
+    assert isinstance(e, TrainingDiverged)
+    assert str(e) == "baseline_seed0: non-finite loss; baseline_seed1: env.arm: no such file"
+    e = members_failed([("simplification_seed0", ValueError("env.arm: no such file"))])
+    assert isinstance(e, ValueError) and "simplification_seed0: env.arm" in str(e)
+    e = members_failed([("baseline_seed0", RuntimeError("node died"))])
+    assert isinstance(e, WorkerLost) and "same command retries" in str(e)
 
 
 @pytest.mark.parametrize("workers", [1, 2])  # in this process; two groups of two processes
@@ -386,3 +416,32 @@ def test_lockstep_with_deep_networks_says_that_it_is_the_slower_way(tmp_path, ca
     todo = members("smoke", 1, ["baseline"], [f"agent.hidden={hidden}"])
     cmp.compare(todo, tmp_path / "cmp", workers=1, lockstep=True)
     assert ("--lockstep with 2 hidden layers: groups run only about 1.3" in caplog.text) is said
+
+
+def test_a_member_that_fails_on_a_cluster_brings_back_its_finished_stories(tmp_path,
+                                                                          monkeypatch):
+    from arm_reach import distributed
+    from arm_reach.config import load_config, to_dict
+    from arm_reach.errors import TrainingDiverged
+    from arm_reach.training import run as run_mod
+
+    def fails_after_a_story(config, run_dir, resume=False):
+        run_dir.mkdir()
+        for name in ("config.yaml", "stories.csv", "checkpoint.pt"):
+            (run_dir / name).write_text(f"{name} of story 1")
+        raise TrainingDiverged("non-finite loss in story 2")
+
+    monkeypatch.setattr(run_mod, "train", fails_after_a_story)
+    packed, error = distributed.train_packed(to_dict(load_config("smoke")), None)
+    assert isinstance(error, TrainingDiverged) and packed is not None
+    distributed._unpack(packed, tmp_path / "baseline_seed0")
+    assert (tmp_path / "baseline_seed0" / "checkpoint.pt").read_text() == (
+        "checkpoint.pt of story 1")
+
+    def fails_at_once(config, run_dir, resume=False):
+        run_dir.mkdir()
+        (run_dir / "config.yaml").write_text("begun")
+        raise TrainingDiverged("non-finite loss in story 1")
+
+    monkeypatch.setattr(run_mod, "train", fails_at_once)
+    assert distributed.train_packed(to_dict(load_config("smoke")), None)[0] is None

@@ -481,3 +481,30 @@ def test_a_recording_that_is_not_an_archive_or_is_corrupt_is_named(tmp_path):
     path.write_bytes(bytes(data))
     with pytest.raises(ValueError, match="story_0001.npz: not a readable recording"):
         load_traces(path)
+
+
+def test_a_resume_removes_what_a_killed_write_left_and_nothing_else(stopped, capsys):
+    left = [stopped / ".checkpoint.pt.k2x9_q1a.tmp", stopped / ".episodes.csv.abcdefgh.tmp",
+            stopped / "checkpoints" / ".story_0002.pt.0a1b2c3d.tmp"]
+    mine = [stopped / ".notes.abcdefgh.tmp", stopped / "checkpoints" / ".best.pt.0a1b2c3d.tmp",
+            stopped / "notes.txt"]
+    for p in left + mine:
+        p.write_bytes(b"half a file")
+    code, err = run_cli(capsys, "train", "--resume", stopped, "-q")
+    assert code == 0, err
+    assert not any(p.exists() for p in left)
+    assert all(p.read_bytes() == b"half a file" for p in mine)
+
+
+def test_a_resume_without_the_compiler_it_began_with_says_what_can_be_done(stopped, capsys,
+                                                                          monkeypatch):
+    from arm_reach.agents import native
+    monkeypatch.setattr(native, "_lib", None)
+    monkeypatch.setenv("ARM_REACH_CACHE", str(stopped.parent / "cache"))
+    monkeypatch.setenv("CC", "/no/such/cc")
+    rows = (stopped / "stories.csv").read_text()
+    code, err = run_cli(capsys, "train", "--resume", stopped, "-q")
+    assert code == 4
+    one_line(err, "agent.update: native", "a run resumes only with the config it began with",
+             "resume it where that compiler is")
+    assert (stopped / "stories.csv").read_text() == rows

@@ -86,7 +86,7 @@ def library() -> ctypes.CDLL:
                                  capture_output=True, text=True)
             if out.returncode != 0:
                 raise NativeBuildError(f"agent.update: native: {cc} failed to build {SOURCE.name}:"
-                                       f"\n{out.stderr.strip()}")
+                                       f"\n{out.stderr.strip() or '(it printed nothing)'}")
             os.replace(tmp, so)
         except OSError as e:  # the compiler named by CC does not exist
             raise NativeBuildError(f"agent.update: native: cannot run {cc} ({e.strerror}); "

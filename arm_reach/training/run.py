@@ -57,6 +57,7 @@ from arm_reach.io import (
     atomic_torch_save,
     atomic_write_text,
     check_out,
+    drop_stale_temporaries,
     load_torch,
     read_csv,
     run_lock,
@@ -476,6 +477,8 @@ def _stories(learner: Learner, run_dir: Path, resume: bool,
                 raise ValueError(f"{ckpt}: missing, but {run_dir}/stories.csv holds {done} "
                                  "stories; resuming would redo them from story 1. Put "
                                  "checkpoint.pt back, or train a new run with --out")
+        for p in drop_stale_temporaries(run_dir):  # a write that a kill cut short
+            log.info("removed %s, left by a write that was cut short", p)
         log.info("resuming %s at story %d", run_dir, start)
     else:
         atomic_write_text(run_dir / "config.yaml", dump_config(config))
