@@ -508,3 +508,23 @@ def test_a_resume_without_the_compiler_it_began_with_says_what_can_be_done(stopp
     one_line(err, "agent.update: native", "a run resumes only with the config it began with",
              "resume it where that compiler is")
     assert (stopped / "stories.csv").read_text() == rows
+
+
+def test_a_resume_on_an_edited_model_is_refused_but_not_on_a_new_comment(tmp_path, capsys):
+    from arm_reach.resources import data_dir
+    arm = tmp_path / "arm.xml"
+    xml = (data_dir("assets") / "arm_2dof.xml").read_text()
+    arm.write_text(xml)
+    run = tmp_path / "run"
+    with pytest.raises(KeyboardInterrupt):
+        train(load_config("smoke", [f"env.arm={arm}"]), run, on_story=_stop_after_first_story)
+    rows = (run / "stories.csv").read_text()
+    arm.write_text(xml.replace('kp="2"', 'kp="3"'))  # stiffer servos: other physics
+    code, err = run_cli(capsys, "train", "--resume", run, "-q")
+    assert code == 2
+    one_line(err, f"env.arm: the model {arm} is not the one this run was trained on",
+             "put the MJCF file back")
+    assert (run / "stories.csv").read_text() == rows
+    arm.write_text("<!-- the same model, and a word about it -->\n" + xml)
+    code, err = run_cli(capsys, "train", "--resume", run, "-q")
+    assert code == 0, err

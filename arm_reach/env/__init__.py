@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import os
 from pathlib import Path
 
@@ -25,7 +26,7 @@ from arm_reach.resources import arm_key, resolve_arm
 CONTROL_TIMESTEP = 0.01  # seconds per agent step (SPEC section 2)
 
 __all__ = ["ArmPhysics", "ReachEnvironment", "ReachTask", "load_physics", "make_env",
-           "check_target_size", "target_features", "target_layout"]
+           "check_target_size", "model_digest", "target_features", "target_layout"]
 
 
 def load_physics(arm: str | Path) -> ArmPhysics:
@@ -50,6 +51,18 @@ def load_physics(arm: str | Path) -> ArmPhysics:
     except ValueError as e:
         raise ValueError(f"env.arm: {path}: {e}") from None
     return physics
+
+
+def model_digest(arm: str | Path) -> dict:
+    """What `load_physics(arm)` compiles, as a digest of MuJoCo's binary model (MJB: every
+    number and name; not the file's comments, layout or path), with the MuJoCo version that
+    compiled it (another version may write other bytes for the same model)."""
+    import mujoco
+    model = load_physics(arm).model.ptr
+    buf = np.zeros(mujoco.mj_sizeModel(model), np.uint8)
+    mujoco.mj_saveModel(model, None, buf)
+    return {"digest": hashlib.sha256(buf.tobytes()).hexdigest()[:16],
+            "mujoco": mujoco.__version__}
 
 
 def make_env(arm: str | Path | None = None, seed: int | None = 0,

@@ -49,7 +49,7 @@ from arm_reach.config import (
     to_dict,
     yaml_problem,
 )
-from arm_reach.env import check_target_size, load_physics, make_env, target_layout
+from arm_reach.env import check_target_size, load_physics, make_env, model_digest, target_layout
 from arm_reach.env.layout import set_size
 from arm_reach.errors import RunExistsError, UnstableSimulationError
 from arm_reach.io import (
@@ -255,6 +255,23 @@ def _check_trained_with(run_dir: Path, state: dict, config: Config) -> None:
                           "as it was")
 
 
+def _check_model(ckpt: Path, then: object, now: dict, config: Config) -> None:
+    """Refuse to resume on a model other than the one the run was trained on up to `ckpt`
+    (an MJCF file edited since, or another arm-reach's assets): the run would mix two
+    physics. Checkpoints written before they held the digest are not checked; under another
+    MuJoCo version the digests cannot say, and the resume goes on with a warning."""
+    if not isinstance(then, dict) or "digest" not in then:
+        return
+    if then.get("mujoco") != now["mujoco"]:
+        log.warning("%s was written under MuJoCo %s, this is %s: whether env.arm's model is the "
+                    "same cannot be checked", ckpt, then.get("mujoco"), now["mujoco"])
+    elif then["digest"] != now["digest"]:
+        raise ConfigError(f"env.arm: the model {config.env.arm} is not the one this run was "
+                          f"trained on up to {ckpt} (its compiled model differs: digest "
+                          f"{then['digest']} there, {now['digest']} here); resuming would mix "
+                          "two physics: put the MJCF file back as it was, or train anew")
+
+
 def _not_a_run(d: Path) -> str:
     """Why `d` is not a run directory, for the error that says so."""
     if not d.exists():
@@ -428,6 +445,7 @@ def _stories(learner: Learner, run_dir: Path, resume: bool,
     evaluator = Evaluator(config, sets) if config.evaluation.every and sets else None
 
     episodes, stories, start, wall0, final = [], [], 0, 0.0, {}
+    model = model_digest(config.env.arm)  # kept in each checkpoint, checked at a resume
     ckpt = run_dir / "checkpoint.pt"
     if resume:
         changed = differences(load_run_config(run_dir), config)
@@ -445,6 +463,7 @@ def _stories(learner: Learner, run_dir: Path, resume: bool,
                 raise ValueError(f"{ckpt}: not a resume checkpoint (no story number); it is "
                                  "written by train at each story's end")
             _check_trained_with(run_dir, state, config)
+            _check_model(ckpt, state.get("model"), model, config)
             for key, kind in (("wall_s", (int, float)), ("final_eval", dict)):
                 if key in state and (not isinstance(state[key], kind)
                                      or isinstance(state[key], bool)):
@@ -516,7 +535,8 @@ def _stories(learner: Learner, run_dir: Path, resume: bool,
         save_agent(run_dir / "checkpoints" / f"story_{number:04d}.pt", learner.agent, config,
                    {"story": number, **{k: _json_safe(v) for k, v in ev.items()}})
         atomic_torch_save(ckpt, {**_state(learner, story + 1, time.perf_counter() - t_run),
-                                 "final_eval": final, "config": to_dict(config)})
+                                 "final_eval": final, "config": to_dict(config),
+                                 "model": model})
         progress.write(number, learner.cum_steps, in_story=False)
         if on_story is not None:
             on_story(row)
