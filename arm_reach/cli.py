@@ -19,6 +19,7 @@ from pathlib import Path
 from arm_reach.errors import Terminated
 
 EXIT_BAD_INPUT = 2
+MAX_VIDEO_EPISODES = 100  # a target's, in one video
 
 
 def _fmt(x) -> str:
@@ -174,8 +175,10 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 def cmd_video(args: argparse.Namespace) -> int:
     from arm_reach.render import check_frame_skip, check_size, probe_gl
-    if args.episodes is not None and args.episodes < 1:
-        raise ValueError(f"--episodes: must be >= 1, got {args.episodes}")
+    if args.episodes is not None and not 1 <= args.episodes <= MAX_VIDEO_EPISODES:
+        raise ValueError(f"--episodes: must be 1..{MAX_VIDEO_EPISODES} a target (every "
+                         f"episode's poses are held until the video is written), got "
+                         f"{args.episodes}")
     if args.frame_skip is not None:
         check_frame_skip(args.frame_skip)
     if args.story is not None and not args.curriculum:
@@ -438,8 +441,8 @@ def build_parser() -> argparse.ArgumentParser:
                    "checkpoint, or the agent file's name; with --curriculum, NAME_storyK)")
     v.add_argument("--targets", help="train, test, all, or N targets spread over both "
                    "(default 8; not with --curriculum)")
-    v.add_argument("--episodes", type=int, help="episodes per target (default 1; not with "
-                   "--curriculum)")
+    v.add_argument("--episodes", type=int, help=f"episodes per target, 1..{MAX_VIDEO_EPISODES} "
+                   "(default 1; not with --curriculum)")
     v.add_argument("--size", type=int, default=480,
                    help="frame size in pixels, a multiple of 16, at most 4096")
     v.add_argument("--camera", default="top", help="camera name in the MJCF (default top)")

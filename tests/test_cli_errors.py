@@ -155,6 +155,8 @@ CASES = [  # (argv, exit code, what the message must name)
     (["report", "{tmp}/no_such_dir"], 2, "no_such_dir"),
     (["report", "{in}/cut_short"], 2, "stories.csv: line 3 has fewer fields than the header"),
     (["video", "arm_2dof_simplification", "--story", "1", "--out", "{tmp}/v.mp4"], 2, "--story"),
+    (["video", "arm_2dof_simplification", "--episodes", "10000", "--out", "{tmp}/v.mp4"], 2,
+     "--episodes: must be 1..100 a target"),
     (["video", "arm_2dof_simplification", "--size", "100", "--out", "{tmp}/v.mp4"], 2,
      "--size: must be a positive multiple of 16, got 100"),  # before any rollout
     (["video", "arm_2dof_simplification", "--size", "1048576", "--out", "{tmp}/v.mp4"], 2,
