@@ -259,11 +259,11 @@ def run_local(todo: list[Member], out: Path, workers: int,
                 finished, pending = wait(pending, timeout=2.0, return_when=FIRST_COMPLETED)
                 for f in finished:
                     e = f.exception()
-                    if isinstance(e, BrokenExecutor):  # a worker killed from outside
+                    if isinstance(e, BrokenExecutor):  # a worker killed, or crashed
                         left = [m.name for m in todo if m.status(out) != "done"]
                         raise WorkerLost(
-                            "a worker process died without an error of its own (the kernel's "
-                            "out-of-memory killer, or a kill -9?) while running "
+                            "a worker process died without an error of its own (killed: the "
+                            "kernel's out-of-memory killer, a kill -9; or crashed); unfinished: "
                             f"{', '.join(left)}; finished stories are kept, and the same "
                             "command resumes the rest") from None
                     if e is not None:  # stop the others now, not hours later

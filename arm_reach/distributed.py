@@ -22,7 +22,7 @@ import threading
 from collections.abc import Callable
 from pathlib import Path
 
-from arm_reach.errors import TrainingDiverged, WorkerLost
+from arm_reach.errors import NativeBuildError, TrainingDiverged, WorkerLost, first_line
 
 INSTALL_HINT = ("--backend ray needs Ray: pip install 'arm-reach[ray]' (or pip install ray), "
                 "then start a cluster with `ray start --head` and let workers join it")
@@ -51,10 +51,11 @@ def _unpack(data: bytes, folder: Path) -> None:
 
 
 def train_packed(config_dict: dict, partial: bytes | None
-                 ) -> tuple[bytes | None, Exception | None]:
+                 ) -> tuple[bytes | None, tuple[str, str] | None]:
     """Runs on a Ray worker: train (or resume) in a scratch folder; returns it packed, and
-    the error that stopped it, if one did (then the folder only if a story had finished, so
-    that the stories of this sitting are kept)."""
+    `failure()` of the error that stopped it, if one did (then the folder only if a story
+    had finished, so that the stories of this sitting are kept). Plain data: an exception
+    object may not survive the trip back."""
     import os
     os.environ.setdefault("MUJOCO_GL", "disable")
     from arm_reach.config import from_dict
@@ -66,22 +67,36 @@ def train_packed(config_dict: dict, partial: bytes | None
         try:
             train(from_dict(config_dict), run_dir, resume=partial is not None)
         except Exception as e:  # noqa: BLE001 said by the driver, member by member
-            return (_pack(run_dir) if (run_dir / "checkpoint.pt").is_file() else None), e
+            return (_pack(run_dir) if (run_dir / "checkpoint.pt").is_file() else None), failure(e)
         return _pack(run_dir), None
 
 
-def members_failed(failed: list[tuple[str, BaseException]]) -> Exception:
-    """One error for the members that failed on the cluster, each named with the first line
-    of its own error: a divergence (a rerun would compute the same) before bad input, before
-    the cluster's own failures (a node lost), which a rerun retries."""
-    causes = [(name, getattr(e, "cause", None) or e) for name, e in failed]  # RayTaskError's
-    text = "; ".join(f"{name}: {(str(c).strip().splitlines() or [type(c).__name__])[0]}"
-                     for name, c in causes)
-    if any(isinstance(c, TrainingDiverged) for _, c in causes):
-        return TrainingDiverged(text)
-    if all(isinstance(c, (ValueError, FileNotFoundError)) for _, c in causes):
-        return ValueError(f"{text} (on the cluster's workers: an env.arm file must lie where "
-                          "they can read it)")
+# the kinds of a member's failure, each the error the command gives for it; any other is
+# the cluster's own (a node lost), which a rerun retries
+FAILURES = (("diverged", TrainingDiverged), ("build", NativeBuildError),
+            ("memory", MemoryError), ("input", (ValueError, FileNotFoundError, FileExistsError)))
+
+
+def failure(e: BaseException) -> tuple[str, str]:
+    """A member's error as (kind, the first line of its message)."""
+    cause = getattr(e, "cause", None) or e  # Ray's RayTaskError holds the task's own
+    for kind, types in FAILURES:
+        if isinstance(cause, types):
+            return kind, first_line(cause)
+    return "lost", f"{type(cause).__name__}: {first_line(cause)}"
+
+
+def members_failed(failed: list[tuple[str, tuple[str, str]]]) -> Exception:
+    """One error for the members that failed on the cluster, each named with its error's
+    first line, of the first kind in FAILURES that one of them had."""
+    text = "; ".join(f"{name}: {line}" for name, (_, line) in failed)
+    kinds = {kind for _, (kind, _) in failed}
+    for kind, types in FAILURES:
+        if kind in kinds:
+            error = types[0] if isinstance(types, tuple) else types
+            if kind == "input" and any(line.startswith("env.arm") for _, (_, line) in failed):
+                text += " (an env.arm file must lie where the cluster's workers can read it)"
+            return error(text)
     return WorkerLost(f"Ray members failed ({text}); finished stories are kept, and the same "
                       "command retries them")
 
@@ -163,7 +178,7 @@ def run_ray(todo: list, out: Path, address: str | None,
                 try:
                     packed, error = ray.get(ref)
                 except Exception as e:  # noqa: BLE001 the task lost (its node), or Ray's
-                    packed, error = None, e
+                    packed, error = None, failure(e)
                 if packed is not None:
                     _unpack(packed, out / refs[ref].name)
                 if error is None:

@@ -5,6 +5,10 @@ class RunExistsError(FileExistsError):
     """The run directory exists and is not empty, and no resume was asked for."""
 
 
+class RunInUseError(RunExistsError):
+    """Another process is training in the run directory (`io.run_lock`)."""
+
+
 class TrainingDiverged(RuntimeError):
     """Training cannot go on: the run stops; the last good checkpoint stays."""
 
@@ -39,3 +43,8 @@ class WorkerLost(RuntimeError):
 
 class Terminated(KeyboardInterrupt):
     """SIGTERM (a scheduler's stop, `kill PID`): handled as a Ctrl-C, with exit code 143."""
+
+
+def first_line(e: BaseException) -> str:
+    """The first line of an error's message, or its type's name if it says nothing."""
+    return (str(e).strip().splitlines() or [type(e).__name__])[0]

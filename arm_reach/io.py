@@ -53,20 +53,27 @@ def _naming(path: Path) -> Iterator[None]:
         raise type(e)(e.errno, e.strerror, str(path)) from None
 
 
+# the files a run directory holds (`training.run`), which no other command may write over
+RUN_FILES = ("config.yaml", "episodes.csv", "stories.csv", "checkpoint.pt", "agent.pt",
+             "metrics.json", "progress.json")
+# and the files of its stories, by folder
+STORY_FILES = {"checkpoints": r"story_\d+\.pt", "recordings": r"story_\d+\.npz"}
+
+
 def drop_stale_temporaries(run_dir: Path) -> list[Path]:
     """Remove what a killed write left in `run_dir`: `atomic_path`'s temporaries of the run's
     own files (.NAME.XXXXXXXX.tmp beside NAME), which only a process killed in the middle of
-    a write leaves. Call it holding `run_lock`, when no write of the run's is under way.
+    a write leaves. Call it holding `run_lock`, when no write of the run's is under way
+    (where the file system cannot lock, a process beside it might be writing one).
     Returns what it removed."""
-    own = re.compile(r"\.(?P<name>.+)\.[a-z0-9_]{8}\.tmp")
-    kinds = {"": set(RUN_FILES), "checkpoints": r"story_\d+\.pt", "recordings": r"story_\d+\.npz"}
+    temporary = re.compile(r"\.(?P<name>.+)\.[a-z0-9_]{8}\.tmp")  # mkstemp's 8 letters
+    own = {"": "|".join(re.escape(f) for f in RUN_FILES), **STORY_FILES}
     gone = []
-    for sub, names in kinds.items():
+    for sub, names in own.items():
         folder = Path(run_dir) / sub
         for p in folder.glob(".*.tmp") if folder.is_dir() else ():
-            m = own.fullmatch(p.name)
-            if m and p.is_file() and (m["name"] in names if isinstance(names, set)
-                                      else re.fullmatch(names, m["name"])):
+            m = temporary.fullmatch(p.name)
+            if m and re.fullmatch(names, m["name"]) and p.is_file():
                 p.unlink(missing_ok=True)
                 gone.append(p)
     return gone
@@ -89,18 +96,15 @@ def run_lock(run_dir: Path) -> Iterator[None]:
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
-            raise ValueError(f"{run_dir} is in use: another arm-reach process (a train or a "
-                             "compare) is training this run; wait for it, or stop it") from None
+            from arm_reach.errors import RunInUseError
+            raise RunInUseError(f"{run_dir} is in use: another arm-reach process (a train or a "
+                                "compare) is training this run; wait for it, or stop it"
+                                ) from None
         except OSError:  # a file system without locks (some network mounts)
             pass
         yield
     finally:
         os.close(fd)  # closing releases the lock
-
-
-# the files a run directory holds (`training.run`), which no other command may write over
-RUN_FILES = ("config.yaml", "episodes.csv", "stories.csv", "checkpoint.pt", "agent.pt",
-             "metrics.json", "progress.json")
 
 
 def is_run_dir(folder: Path) -> bool:
@@ -119,10 +123,15 @@ def drop_unbegun(run_dir: Path, keep_folder: bool = False) -> bool:
     """Remove a run that no story of had finished (its folder holds only UNBEGUN_FILES): the
     files, and the folder unless `keep_folder`. Returns whether it did."""
     run_dir = Path(run_dir)
-    if not run_dir.is_dir() or not {p.name for p in run_dir.iterdir()} <= UNBEGUN_FILES:
+    from arm_reach.errors import RunInUseError
+    try:
+        with run_lock(run_dir):  # never a run that another process has begun meanwhile
+            if not run_dir.is_dir() or not {p.name for p in run_dir.iterdir()} <= UNBEGUN_FILES:
+                return False
+            for name in UNBEGUN_FILES:
+                (run_dir / name).unlink(missing_ok=True)
+    except RunInUseError:
         return False
-    for name in UNBEGUN_FILES:
-        (run_dir / name).unlink(missing_ok=True)
     if not keep_folder:
         run_dir.rmdir()
     return True
@@ -138,7 +147,7 @@ def _run_of(path: Path) -> Path | None:
     or recording), whether or not it exists yet; None for any other path."""
     if path.name in RUN_FILES and (path.parent / "config.yaml").is_file():
         return path.parent
-    own = {"checkpoints": r"story_\d+\.pt", "recordings": r"story_\d+\.npz"}
+    own = STORY_FILES
     if (path.parent.name in own and re.fullmatch(own[path.parent.name], path.name)
             and (path.parent.parent / "config.yaml").is_file()):
         return path.parent.parent

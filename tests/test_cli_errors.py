@@ -427,17 +427,19 @@ def test_a_mujoco_gl_value_that_mujoco_refuses_is_one_line(tmp_path, command):
     assert not (tmp_path / "x").exists()
 
 
-def _group_alive(pgid: int) -> bool:
-    """Whether a process of group `pgid` still runs (a zombie, waiting for its reaper, does
-    not: Linux's /proc, fields 3 and 5 of stat)."""
+def _processes():
+    """(pid, the fields of /proc/PID/stat after its name) of every process (Linux)."""
     for stat in Path("/proc").glob("[0-9]*/stat"):
         try:
-            fields = stat.read_text().rpartition(")")[2].split()
+            yield int(stat.parent.name), stat.read_text().rpartition(")")[2].split()
         except OSError:  # it ended while being read
             continue
-        if int(fields[2]) == pgid and fields[0] != "Z":
-            return True
-    return False
+
+
+def _group_alive(pgid: int) -> bool:
+    """Whether a process of group `pgid` still runs (a zombie, waiting for its reaper, does
+    not: fields 3 and 5 of stat)."""
+    return any(int(f[2]) == pgid and f[0] != "Z" for _, f in _processes())
 
 
 def _interrupt(cmd, tmp_path, wait_for, timeout=120, sigterm=False):
@@ -554,16 +556,15 @@ def test_sigterm_to_compare_alone_stops_its_workers(tmp_path):
 
 
 def _workers_of(pid):
-    """The multiprocessing workers that process `pid` spawned (from /proc)."""
+    """The multiprocessing workers that process `pid` spawned (field 4 of stat: the parent)."""
     found = []
-    for stat in Path("/proc").glob("[0-9]*/stat"):
+    for child, fields in _processes():
         try:
-            ppid = int(stat.read_text().rpartition(")")[2].split()[1])
-            cmdline = (stat.parent / "cmdline").read_bytes()
-        except (OSError, ValueError, IndexError):  # gone meanwhile
+            cmdline = Path(f"/proc/{child}/cmdline").read_bytes()
+        except OSError:  # gone meanwhile
             continue
-        if ppid == pid and b"spawn_main" in cmdline:
-            found.append(int(stat.parent.name))
+        if int(fields[1]) == pid and b"spawn_main" in cmdline:
+            found.append(child)
     return found
 
 
@@ -599,7 +600,7 @@ def test_a_compare_worker_killed_from_outside_is_one_line(tmp_path):
     assert not _group_alive(proc.pid)
 
 
-def test_a_run_that_another_process_trains_is_not_trained_twice(tmp_path, capsys):
+def test_a_run_that_another_process_trains_is_not_trained_twice(tmp_path):
     """A requeued job's resume beside the first (or train --resume of a compare's member):
     refused in one line, and the first process's run is left to it."""
     import signal
@@ -615,17 +616,38 @@ def test_a_run_that_another_process_trains_is_not_trained_twice(tmp_path, capsys
         while time.time() < deadline and not (run / "progress.json").exists():
             time.sleep(0.05)
         before = files(run)
-        assert main(["train", "--resume", str(run), "-q"]) == 2
+        # (without the lock it would train on for hours: a timeout, not a hang)
+        second = subprocess.run([sys.executable, "-m", "arm_reach.cli", "train", "--resume",
+                                 str(run), "-q"], env={**os.environ, "MUJOCO_GL": "disable"},
+                                capture_output=True, text=True, timeout=120)
         assert proc.poll() is None  # the first one trains on
     finally:
         os.killpg(proc.pid, signal.SIGKILL)
         proc.wait()
-    err = capsys.readouterr().err
+    err = second.stderr
+    assert second.returncode == 2, err
     assert "is in use" in err and str(run) in err and len(err.strip().splitlines()) == 1, err
     assert set(before) <= set(files(run))
     from arm_reach.io import run_lock
     with run_lock(run):  # free once that process is gone
         pass
+
+
+def test_a_run_begun_by_another_process_is_never_cleaned_up_as_unbegun(tmp_path):
+    """Two `train --out X` started together: the one refused must not remove the files of
+    the one that got there first (they hold only config.yaml until a story ends)."""
+    from arm_reach.errors import RunInUseError
+    from arm_reach.io import drop_unbegun, run_lock
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "config.yaml").write_text("seed: 0\n")
+    with run_lock(run):  # (flock: another open of the folder conflicts, in one process too)
+        assert not drop_unbegun(run)
+        with pytest.raises(RunInUseError, match="is in use"):
+            with run_lock(run):
+                pass
+    assert (run / "config.yaml").is_file()
+    assert drop_unbegun(run) and not run.exists()
 
 
 def test_no_cxx_compiler_for_torch_compile_fails_before_any_work(tmp_path, capsys,

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from conftest import assert_same_agent
 
 from arm_reach.cli import main
 from arm_reach.config import load_config
@@ -484,8 +485,10 @@ def test_a_recording_that_is_not_an_archive_or_is_corrupt_is_named(tmp_path):
 
 
 def test_a_resume_removes_what_a_killed_write_left_and_nothing_else(stopped, capsys):
+    (stopped / "recordings").mkdir(exist_ok=True)
     left = [stopped / ".checkpoint.pt.k2x9_q1a.tmp", stopped / ".episodes.csv.abcdefgh.tmp",
-            stopped / "checkpoints" / ".story_0002.pt.0a1b2c3d.tmp"]
+            stopped / "checkpoints" / ".story_0002.pt.0a1b2c3d.tmp",
+            stopped / "recordings" / ".story_0002.npz.zz9_0a1b.tmp"]
     mine = [stopped / ".notes.abcdefgh.tmp", stopped / "checkpoints" / ".best.pt.0a1b2c3d.tmp",
             stopped / "notes.txt"]
     for p in left + mine:
@@ -528,3 +531,43 @@ def test_a_resume_on_an_edited_model_is_refused_but_not_on_a_new_comment(tmp_pat
     arm.write_text("<!-- the same model, and a word about it -->\n" + xml)
     code, err = run_cli(capsys, "train", "--resume", run, "-q")
     assert code == 0, err
+
+
+def test_a_checkpoint_from_before_the_model_digest_resumes_to_the_same_run(runs, stopped,
+                                                                          capsys):
+    state = torch.load(stopped / "checkpoint.pt", weights_only=False)
+    assert state["model"]["digest"]  # what checkpoints hold now
+    del state["model"]
+    torch.save(state, stopped / "checkpoint.pt")
+    code, err = run_cli(capsys, "train", "--resume", stopped, "-q")
+    assert code == 0, err
+    assert_same_agent(stopped / "agent.pt", runs[0] / "agent.pt")  # as if never stopped
+
+
+def test_a_checkpoint_of_another_mujoco_resumes_with_a_warning(stopped, capsys, caplog):
+    state = torch.load(stopped / "checkpoint.pt", weights_only=False)
+    state["model"] = {"digest": "0" * 16, "mujoco": "2.0.0"}
+    torch.save(state, stopped / "checkpoint.pt")
+    code, err = run_cli(capsys, "train", "--resume", stopped, "-q")
+    assert code == 0, err
+    assert "written under MuJoCo 2.0.0" in caplog.text
+
+
+def test_the_model_digest_is_the_numbers_not_where_the_files_lie(tmp_path):
+    """A model with a mesh file digests the same when its folder moves, not when the mesh
+    changes."""
+    import dm_control
+
+    from arm_reach.env import model_digest
+    from arm_reach.resources import data_dir
+    meshes = Path(dm_control.__file__).parent / "third_party" / "kinova" / "meshes_decimated"
+    xml = (data_dir("assets") / "arm_2dof.xml").read_text().replace(
+        "<worldbody>", '<asset><mesh name="m" file="mesh.stl"/></asset>\n  <worldbody>\n'
+        '    <geom type="mesh" mesh="m" contype="0" conaffinity="0"/>', 1)
+    digests = []
+    for folder, mesh in (("a", "base.stl"), ("b/c", "base.stl"), ("d", "arm.stl")):
+        (tmp_path / folder).mkdir(parents=True)
+        shutil.copy(meshes / mesh, tmp_path / folder / "mesh.stl")
+        (tmp_path / folder / "arm.xml").write_text(xml)
+        digests.append(model_digest(tmp_path / folder / "arm.xml")["digest"])
+    assert digests[0] == digests[1] != digests[2]

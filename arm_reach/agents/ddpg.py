@@ -20,7 +20,7 @@ from arm_reach.agents import losses, native
 from arm_reach.agents.adam import AdamState, adam_step
 from arm_reach.agents.networks import MLP, backward, forward, init_mlp
 from arm_reach.config import AgentConfig, Config, ConfigError, from_dict, to_dict
-from arm_reach.errors import NativeBuildError, NonFiniteLossError
+from arm_reach.errors import NativeBuildError, NonFiniteLossError, first_line
 from arm_reach.io import atomic_torch_save, load_torch
 from arm_reach.resources import physical_memory
 
@@ -179,11 +179,16 @@ def check_compile() -> None:
                                f"that runs here; {COMPILE_ADVICE}") from None
 
 
-def _build_failed(e: BaseException) -> bool:
-    """Whether `e` is torch.compile failing to build (its C++ compile, at the first update);
+def _cxx_failed(e: BaseException) -> BaseException | None:
+    """The C++ compiler's error if `e` is torch.compile failing to build the update with it
+    (at the first update); None for any other error, a compiled one's own bugs included.
     torch._dynamo is looked up, not imported: only a compiled update has loaded it."""
     exc = sys.modules.get("torch._dynamo.exc")
-    return exc is not None and isinstance(e, exc.BackendCompilerFailed)
+    if exc is None or not isinstance(e, exc.BackendCompilerFailed):
+        return None
+    inner = getattr(e, "inner_exception", None) or e
+    said = f"{type(inner).__name__}: {inner}"
+    return inner if any(k in said for k in ("CppCompileError", "InvalidCxxCompiler")) else None
 
 
 def check_update(config: AgentConfig) -> None:
@@ -280,11 +285,11 @@ class DDPG:
                                              self.critic_opt, obs, action, reward, next_obs,
                                              terminal, on, self.config)
             except RuntimeError as e:
-                if not _build_failed(e):
+                cxx = _cxx_failed(e)
+                if cxx is None:
                     raise
-                first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
                 raise NativeBuildError(f"agent.compile: torch.compile could not build the "
-                                       f"update ({first}); {COMPILE_ADVICE}") from None
+                                       f"update ({first_line(cxx)}); {COMPILE_ADVICE}") from None
         checked = c_loss + a_loss if mask is None else (c_loss + a_loss)[on > 0]
         if not math.isfinite(float(checked.sum())):  # NaN and inf propagate
             raise NonFiniteLossError(f"non-finite loss (critic {c_loss.tolist()}, "

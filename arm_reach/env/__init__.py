@@ -54,15 +54,22 @@ def load_physics(arm: str | Path) -> ArmPhysics:
 
 
 def model_digest(arm: str | Path) -> dict:
-    """What `load_physics(arm)` compiles, as a digest of MuJoCo's binary model (MJB: every
-    number and name; not the file's comments, layout or path), with the MuJoCo version that
-    compiled it (another version may write other bytes for the same model)."""
+    """What `load_physics(arm)` compiles, as a digest of every number and name of the
+    compiled model (mesh and texture data included), but not where its files lie (MuJoCo's
+    asset paths), nor the MJCF's comments or layout; with the MuJoCo version that compiled
+    it (another version may compile the same file to other numbers)."""
     import mujoco
     model = load_physics(arm).model.ptr
-    buf = np.zeros(mujoco.mj_sizeModel(model), np.uint8)
-    mujoco.mj_saveModel(model, None, buf)
-    return {"digest": hashlib.sha256(buf.tobytes()).hexdigest()[:16],
-            "mujoco": mujoco.__version__}
+    h = hashlib.sha256()
+    for struct in (model, model.opt):
+        for name in sorted(dir(struct)):
+            value = getattr(struct, name) if not name.startswith("_") and "path" not in name \
+                else None
+            if isinstance(value, (np.ndarray, int, float)):
+                a = np.asarray(value)
+                h.update(f"{name} {a.dtype} {a.shape}".encode())
+                h.update(a.tobytes())
+    return {"digest": h.hexdigest()[:16], "mujoco": mujoco.__version__}
 
 
 def make_env(arm: str | Path | None = None, seed: int | None = 0,

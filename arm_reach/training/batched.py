@@ -154,47 +154,51 @@ def drive_batched(runs: list[Requests], learners: list[Learner], agent: DDPG,
             if on_finish is not None:
                 on_finish(i)
 
-    for i in range(m):
-        send(i, None)
-    while running.any():
-        rows = np.flatnonzero(running)
-        actions = agent.act(obs[:, None, :])[:, 0]
-        for i in rows:
-            noise[i] = learners[i].noise_rng.uniform(-sigma[i], sigma[i], n_act)
-        a = np.clip(actions[rows] + noise[rows], -1, 1)
-        ctrl[rows] = np.clip(ctrl[rows] + a * scale, lo, hi)  # the task's before_step
-        q, tip = step_arms(arms, rows, ctrl)
-        dist = distance(tip, target[rows])
-        reached = dist <= size[rows]
-        reward = np.where(reached, env_cfg.success_reward, -env_cfg.step_penalty)
-        next_obs = np.concatenate([joint_features(q), feat[rows]], axis=1)
-        local.add(rows, obs[rows], a, reward, next_obs, reached, dist)
-        main_rows = to_main[rows]
-        if main_rows.any():
-            main.add(rows[main_rows], obs[rows][main_rows], a[main_rows], reward[main_rows],
-                     next_obs[main_rows], reached[main_rows], dist[main_rows])
-        obs[rows] = next_obs
-        steps[rows] += 1
-        for i in rows:
-            if traces[i] is not None:
-                traces[i].qpos.append(arms[i].qpos.copy())
+    try:
+        for i in range(m):
+            send(i, None)
+        while running.any():
+            rows = np.flatnonzero(running)
+            actions = agent.act(obs[:, None, :])[:, 0]
+            for i in rows:
+                noise[i] = learners[i].noise_rng.uniform(-sigma[i], sigma[i], n_act)
+            a = np.clip(actions[rows] + noise[rows], -1, 1)
+            ctrl[rows] = np.clip(ctrl[rows] + a * scale, lo, hi)  # the task's before_step
+            q, tip = step_arms(arms, rows, ctrl)
+            dist = distance(tip, target[rows])
+            reached = dist <= size[rows]
+            reward = np.where(reached, env_cfg.success_reward, -env_cfg.step_penalty)
+            next_obs = np.concatenate([joint_features(q), feat[rows]], axis=1)
+            local.add(rows, obs[rows], a, reward, next_obs, reached, dist)
+            main_rows = to_main[rows]
+            if main_rows.any():
+                main.add(rows[main_rows], obs[rows][main_rows], a[main_rows], reward[main_rows],
+                         next_obs[main_rows], reached[main_rows], dist[main_rows])
+            obs[rows] = next_obs
+            steps[rows] += 1
+            for i in rows:
+                if traces[i] is not None:
+                    traces[i].qpos.append(arms[i].qpos.copy())
 
-        learning = np.zeros(m, bool)
-        learning[rows] = local.size[rows] >= batch_size
-        if learning.any():
-            for i in np.flatnonzero(learning):
-                idx[i] = learners[i].local.sample_indices(batch_size, learners[i].sample_rng)
-            batch = local.gather(idx, distance=cfg.memory.relabel_size)
-            if cfg.memory.relabel_size:
-                batch = relabel(batch, size[:, None], env_cfg.success_reward,
-                                env_cfg.step_penalty)
-            agent.update(batch, mask=None if learning.all() else learning)
+            learning = np.zeros(m, bool)
+            learning[rows] = local.size[rows] >= batch_size
+            if learning.any():
+                for i in np.flatnonzero(learning):
+                    idx[i] = learners[i].local.sample_indices(batch_size, learners[i].sample_rng)
+                batch = local.gather(idx, distance=cfg.memory.relabel_size)
+                if cfg.memory.relabel_size:
+                    batch = relabel(batch, size[:, None], env_cfg.success_reward,
+                                    env_cfg.step_penalty)
+                agent.update(batch, mask=None if learning.all() else learning)
 
-        ended = reached | (steps[rows] >= env_cfg.max_steps)
-        for j in np.flatnonzero(ended):
-            i = rows[j]
-            if arms[i].warnings() > warnings[i]:
-                raise UnstableSimulationError(f"{UNSTABLE}: {arms[i].warned()}", member=i)
-            running[i] = False
-            send(i, (bool(reached[j]), int(steps[i])))
+            ended = reached | (steps[rows] >= env_cfg.max_steps)
+            for j in np.flatnonzero(ended):
+                i = rows[j]
+                if arms[i].warnings() > warnings[i]:
+                    raise UnstableSimulationError(f"{UNSTABLE}: {arms[i].warned()}", member=i)
+                running[i] = False
+                send(i, (bool(reached[j]), int(steps[i])))
+    finally:  # one member failing (or the update) lets go of every member's run
+        for run in runs:
+            run.close()
     return results

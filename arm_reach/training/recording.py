@@ -48,6 +48,8 @@ def load_traces(path: Path) -> list[EpisodeTrace]:
                                  target_size=float(z[f"{i}/target_size"]),
                                  success=bool(z[f"{i}/success"]), caption=str(z[f"{i}/caption"]))
                     for i in range(int(z["n"]))]
+    except MemoryError:
+        raise
     except Exception as e:  # noqa: BLE001 damage fails in many ways: zip, zlib, npy header
         raise ValueError(f"{path}: not a readable recording ({type(e).__name__}: {e}); it is "
                          "written by train for the stories in recording.stories") from None

@@ -445,7 +445,6 @@ def _stories(learner: Learner, run_dir: Path, resume: bool,
     evaluator = Evaluator(config, sets) if config.evaluation.every and sets else None
 
     episodes, stories, start, wall0, final = [], [], 0, 0.0, {}
-    model = model_digest(config.env.arm)  # kept in each checkpoint, checked at a resume
     ckpt = run_dir / "checkpoint.pt"
     if resume:
         changed = differences(load_run_config(run_dir), config)
@@ -456,6 +455,7 @@ def _stories(learner: Learner, run_dir: Path, resume: bool,
             load_agent(run_dir / "agent.pt")  # a damaged final agent is not a finished run
             log.info("%s is finished; nothing to resume", run_dir)
             return run_dir
+        model = model_digest(config.env.arm)  # kept in each checkpoint, checked here
         if ckpt.exists():
             state = load_torch(ckpt, "a resume checkpoint", config.agent.device)
             story = state.get("next_story") if isinstance(state, dict) else None
@@ -500,6 +500,7 @@ def _stories(learner: Learner, run_dir: Path, resume: bool,
             log.info("removed %s, left by a write that was cut short", p)
         log.info("resuming %s at story %d", run_dir, start)
     else:
+        model = model_digest(config.env.arm)
         atomic_write_text(run_dir / "config.yaml", dump_config(config))
 
     t_run = time.perf_counter() - wall0

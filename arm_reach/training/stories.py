@@ -159,13 +159,17 @@ def run_story(learner: Learner, story: int, target: np.ndarray,
 
 
 def _run(gen: Generator, answer: Callable) -> object:
-    """Run a generator to its end, answering each request with `answer(request)`."""
+    """Run a generator to its end, answering each request with `answer(request)`; if an
+    answer fails, the generator is closed (its run's lock and files let go of) before the
+    error goes on."""
     reply = None
     try:
         while True:
             reply = answer(gen.send(reply))
     except StopIteration as stop:
         return stop.value
+    finally:
+        gen.close()
 
 
 def drive_steps(steps: Steps, agent) -> tuple[bool, int]:
