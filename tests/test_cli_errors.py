@@ -650,13 +650,12 @@ def test_a_run_begun_by_another_process_is_never_cleaned_up_as_unbegun(tmp_path)
     assert drop_unbegun(run) and not run.exists()
 
 
-def test_no_cxx_compiler_for_torch_compile_fails_before_any_work(tmp_path, capsys,
-                                                                  monkeypatch):
+def test_no_cxx_compiler_for_torch_compile_fails_before_any_work(tmp_path, capsys):
     from torch._inductor import config as inductor
-    monkeypatch.setattr(inductor.cpp, "cxx", ("/no/such/g++",))
     run = tmp_path / "run"
-    assert main(["train", "smoke", "--set", "agent.update=torch", "--set", "agent.compile=true",
-                 "--out", str(run)]) == 4
+    with inductor.patch({"cpp.cxx": ("/no/such/g++",)}):  # (torch's own way to set it)
+        assert main(["train", "smoke", "--set", "agent.update=torch", "--set",
+                     "agent.compile=true", "--out", str(run)]) == 4
     err = capsys.readouterr().err
     assert "agent.compile" in err and "g++" in err and "agent.compile: false" in err, err
     assert not run.exists()
