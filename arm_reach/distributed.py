@@ -73,14 +73,16 @@ def train_packed(config_dict: dict, partial: bytes | None
 
 # the kinds of a member's failure, each the error the command gives for it; any other is
 # the cluster's own (a node lost), which a rerun retries
-FAILURES = (("diverged", TrainingDiverged), ("build", NativeBuildError),
-            ("memory", MemoryError), ("input", (ValueError, FileNotFoundError, FileExistsError)))
+# (kind, the errors of that kind, the error the command raises for it)
+FAILURES = (("diverged", TrainingDiverged, TrainingDiverged),
+            ("build", NativeBuildError, NativeBuildError), ("memory", MemoryError, MemoryError),
+            ("input", (ValueError, FileNotFoundError, FileExistsError), ValueError))
 
 
 def failure(e: BaseException) -> tuple[str, str]:
     """A member's error as (kind, the first line of its message)."""
     cause = getattr(e, "cause", None) or e  # Ray's RayTaskError holds the task's own
-    for kind, types in FAILURES:
+    for kind, types, _ in FAILURES:
         if isinstance(cause, types):
             return kind, first_line(cause)
     return "lost", f"{type(cause).__name__}: {first_line(cause)}"
@@ -91,9 +93,8 @@ def members_failed(failed: list[tuple[str, tuple[str, str]]]) -> Exception:
     first line, of the first kind in FAILURES that one of them had."""
     text = "; ".join(f"{name}: {line}" for name, (_, line) in failed)
     kinds = {kind for _, (kind, _) in failed}
-    for kind, types in FAILURES:
+    for kind, _, error in FAILURES:
         if kind in kinds:
-            error = types[0] if isinstance(types, tuple) else types
             if kind == "input" and any(line.startswith("env.arm") for _, (_, line) in failed):
                 text += " (an env.arm file must lie where the cluster's workers can read it)"
             return error(text)

@@ -455,6 +455,7 @@ def _stories(learner: Learner, run_dir: Path, resume: bool,
             load_agent(run_dir / "agent.pt")  # a damaged final agent is not a finished run
             log.info("%s is finished; nothing to resume", run_dir)
             return run_dir
+        # (a fresh load, not the learner's model: the controller resizes its target site)
         model = model_digest(config.env.arm)  # kept in each checkpoint, checked here
         if ckpt.exists():
             state = load_torch(ckpt, "a resume checkpoint", config.agent.device)
