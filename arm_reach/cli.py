@@ -44,10 +44,9 @@ def cmd_train(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from arm_reach.config import load_config
-    from arm_reach.env.layout import set_size
     from arm_reach.errors import NativeBuildError, TrainingDiverged
     from arm_reach.io import check_out, drop_unbegun
-    from arm_reach.training.run import load_run_config, story_order, train
+    from arm_reach.training.run import load_run_config, train
 
     if args.resume:
         if args.config or args.set or args.seed is not None or args.out is not None:
@@ -67,7 +66,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         config = load_config(args.config or "paper", overrides)
         run_dir = check_out(_default_out(config) if args.out is None else args.out, "--out",
                             folder=True)
-    n_stories = len(story_order(config, set_size(config.layout.train)))
+    n_stories = config.stories
     done = 0
     if args.resume and (run_dir / "stories.csv").exists():
         from arm_reach.io import read_csv
@@ -246,10 +245,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from arm_reach.compare import compare, members, new_stories, steps_done, stories_done
-    from arm_reach.env.layout import set_size
     from arm_reach.io import check_out
     from arm_reach.report import report
-    from arm_reach.training.run import story_order
 
     if args.workers < 1:
         raise ValueError(f"--workers: must be >= 1, got {args.workers}")
@@ -258,7 +255,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     out = check_out(args.out, "--out", folder=True)
     names = [m.name for m in todo]
     done0 = sum(m.status(out) == "done" for m in todo) if out.is_dir() else 0
-    total = sum(len(story_order(m.config, set_size(m.config.layout.train))) for m in todo)
+    total = sum(m.config.stories for m in todo)
     bars: list = []  # drawn at the first progress report, so that an error before it stands alone
     shown = {n: (k, k) for n in names for k in [stories_done(out, [n])]}  # before this sitting
     # on a terminal the bar is redrawn at every report (2 s); into a log, once a minute

@@ -212,10 +212,7 @@ def deal(todo: list[Member], out: Path, groups: int) -> list[list[Member]]:
     stories left in each (the longest first, each to the group with the fewest so far), so
     that on a resume no group runs on alone for hours while another core idles. With every
     member at the start, this deals them in turn."""
-    from arm_reach.env.layout import set_size
-    from arm_reach.training.run import story_order
-    left = [len(story_order(m.config, set_size(m.config.layout.train)))
-            - stories_done(out, [m.name]) for m in todo]
+    left = [m.config.stories - stories_done(out, [m.name]) for m in todo]
     dealt: list[list[Member]] = [[] for _ in range(min(groups, len(todo)))]
     load = [0] * len(dealt)
     for i in sorted(range(len(todo)), key=lambda i: -left[i]):
@@ -318,7 +315,7 @@ def compare(todo: list[Member], out: Path, workers: int = 2, backend: str = "loc
     if backend == "ray":
         from arm_reach.distributed import check_ray, cluster_address
         check_ray()  # before anything is written
-        address = cluster_address(address)
+        cluster_address(address)  # (run_ray resolves it again, naming where it came from)
     elif todo:
         from arm_reach.agents.ddpg import check_update
         check_update(todo[0].config.agent)  # a C build that cannot be made fails here

@@ -138,6 +138,11 @@ class TargetSetConfig:
     elevations_deg: tuple[float, ...] = _f((0.0,), "elevations of the rings (0: the arm's plane)",
                                            lo=-90, hi=90)
 
+    @property
+    def size(self) -> int:
+        """Number of targets in the set."""
+        return len(self.elevations_deg) * len(self.radii) * self.azimuths
+
 
 def _test_set() -> TargetSetConfig:
     return TargetSetConfig(radii=(0.425, 0.575, 0.725), azimuths=8, azimuth_offset_deg=10.0)
@@ -266,6 +271,11 @@ class Config:
     recording: RecordingConfig = field(default_factory=RecordingConfig,
                                        metadata={"help": "episodes recorded for videos"})
 
+    @property
+    def stories(self) -> int:
+        """Stories in a run: `story.count`, or one per training target."""
+        return self.story.count or self.layout.train.size
+
     def __post_init__(self) -> None:
         for name in ("train", "test"):  # a layout that puts two targets on one point
             t = getattr(self.layout, name)
@@ -285,12 +295,11 @@ class Config:
         if c.s_max < c.s_min:
             raise ConfigError(f"curriculum.s_max: must be >= curriculum.s_min ({c.s_min}), "
                               f"got {c.s_max}")
-        n_train = len(self.layout.train.radii) * self.layout.train.azimuths * len(
-            self.layout.train.elevations_deg)
+        n_train = self.layout.train.size
         if self.story.count is not None and self.story.count > n_train:
             raise ConfigError(f"story.count: must be <= the {n_train} training targets of "
                               f"layout.train (or null), got {self.story.count}")
-        n_stories = self.story.count or n_train
+        n_stories = self.stories
         twice = sorted({s for s in self.recording.stories if self.recording.stories.count(s) > 1})
         if twice:
             raise ConfigError(f"recording.stories: each story at most once, got {twice} twice")

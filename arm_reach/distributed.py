@@ -159,9 +159,8 @@ def run_ray(todo: list, out: Path, address: str | None,
     try:
         ray.init(address=address, log_to_driver=False, logging_level=logging.WARNING)
     except (ConnectionError, RuntimeError, ValueError) as e:  # it answers, but is not one
-        first = (str(e).strip().splitlines() or [type(e).__name__])[0]
         raise ValueError(f"{flag} {address}: not a Ray cluster this client can join "
-                         f"({type(e).__name__}: {first})") from None
+                         f"({type(e).__name__}: {first_line(e)})") from None
     if threading.current_thread() is threading.main_thread():  # ray's own ends the process
         signal.signal(signal.SIGTERM, handler)  # at once: the command's says how to resume
     try:

@@ -251,7 +251,6 @@ def _check_rows(run: dict, config) -> None:
     to n - 1 in runs of earlier versions), each with the episodes stories.csv counts for it,
     and every story if the run finished. Rows removed by hand would otherwise drop a story, or
     a whole condition, unseen."""
-    from arm_reach.env.layout import set_size
     d = run["dir"]
     numbers = [int(float(r["story"])) for r in run["stories"]]
     first = 0 if numbers[:1] == [0] else 1  # earlier versions counted stories from 0
@@ -259,7 +258,7 @@ def _check_rows(run: dict, config) -> None:
         raise ValueError(f"{d}/stories.csv: its stories are not {first} to "
                          f"{first + len(numbers) - 1} in order; rows were removed or the file "
                          "was edited: the file is damaged")
-    total = config.story.count or set_size(config.layout.train)
+    total = config.stories
     if run["done"] and len(numbers) != total:
         raise ValueError(f"{d}/stories.csv: holds {len(numbers)} "
                          f"stor{'y' if len(numbers) == 1 else 'ies'}, but the run finished "
@@ -347,7 +346,7 @@ def _standing(runs: dict, n_st: int) -> list[str]:
     return lines
 
 
-def _per_story(runs: dict, n_st: int) -> list[str]:
+def _per_story(runs: dict) -> list[str]:
     """Per story and condition: stories solved, learning steps, reliability."""
     conds = sorted(runs)
     head = "| story | " + " | ".join(f"{c}: solved, steps, reliability" for c in conds) + " |"
@@ -371,7 +370,8 @@ def _per_story(runs: dict, n_st: int) -> list[str]:
 
 def report(out: Path, figures: Path | None = None, story_for_fig4: int = 1,
            seed: int = 0) -> Path:
-    """Draw figure4..7.png and write results.md in `out` (figures in `figures` if given)."""
+    """Draw the figures (`FIGURES`: the paper's 4 to 7, and 8 and 9) and write results.md in
+    `out` (the figures in `figures` if given)."""
     out = Path(out)
     figures = Path(figures) if figures else out
     runs = load_runs(out)
@@ -426,7 +426,7 @@ def report(out: Path, figures: Path | None = None, story_for_fig4: int = 1,
         text += [f"Cumulative learning steps, simplification / baseline: **{r:.2f}** "
                  f"[{lo:.2f}, {hi:.2f}] (the paper reports about 0.5).", ""]
     text += _standing(runs, n_st)
-    text += _per_story(runs, n_st)
+    text += _per_story(runs)
     text += ["Figures: `figure4_target_size.png`, `figure5_train_success.png`, "
              "`figure6_test_success.png`, `figure7_cum_steps.png`, `figure8_reliability.png`, "
              "`figure9_solved.png`.",

@@ -2,15 +2,14 @@
 
 from __future__ import annotations
 
-import re
 from pathlib import Path
 
 import numpy as np
 
 from arm_reach.agents.ddpg import check_fits
-from arm_reach.compare import CONDITIONS
 from arm_reach.io import check_out
 from arm_reach.render import check_camera, render_traces, rollout
+from arm_reach.report import run_name
 from arm_reach.resources import resolve_agent
 from arm_reach.training.recording import load_traces, recording_path
 
@@ -64,8 +63,7 @@ def default_name(agent_path: Path) -> str:
         run, name = path.parent.parent, f"{path.parent.parent.name}_{path.stem}"
     else:
         return path.stem
-    member = re.fullmatch(rf"({'|'.join(CONDITIONS)})_seed\d+", run.name)
-    return f"{run.parent.name}_{name}" if member and run.parent.name else name
+    return f"{run.parent.name}_{name}" if run_name(run.name) and run.parent.name else name
 
 
 def rollout_video(source: str, out: Path | None, targets: str = "8", episodes: int = 1,

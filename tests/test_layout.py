@@ -1,15 +1,15 @@
 import numpy as np
 
 from arm_reach.config import LayoutConfig, TargetSetConfig
-from arm_reach.env.layout import set_size, target_set
+from arm_reach.env.layout import target_set
 
 
 def test_paper_layout_rings_and_angles():
     layout = LayoutConfig()
     train = target_set(layout.train, reach=0.2)
     test = target_set(layout.test, reach=0.2)
-    assert train.shape == (72, 3) == (set_size(layout.train), 3)
-    assert test.shape == (24, 3) == (set_size(layout.test), 3)
+    assert train.shape == (72, 3) == (layout.train.size, 3)
+    assert test.shape == (24, 3) == (layout.test.size, 3)
     r_train = np.round(np.linalg.norm(train, axis=1) / 0.2, 6)
     assert sorted(set(r_train)) == [0.35, 0.5, 0.65, 0.8]
     assert sorted(set(np.round(np.linalg.norm(test, axis=1) / 0.2, 6))) == [0.425, 0.575, 0.725]

@@ -96,7 +96,7 @@ def subnormals_flushed():
     Adam moments are mostly subnormal (its dead units' moments decay through that range), and
     each operation on one takes a microcode assist, while such a moment moves no weight
     (docs/PERFORMANCE.md, sessions 6 and 16); the C update flushes in the same way itself.
-    Only this thread: with agent.torch_threads > 1, torch's worker threads keep the mode they
+    Only this thread: with torch_threads > 1, torch's worker threads keep the mode they
     were started with; on CUDA the GPU's arithmetic is not affected."""
     was = flushing()
     torch.set_flush_denormal(True)

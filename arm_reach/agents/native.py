@@ -4,7 +4,8 @@ tensor conversion in the way (docs/PERFORMANCE.md). It works on the agent's own 
 in place, so checkpoints, resume and `agent.update="torch"` see the same state.
 
 The build is cached under `$ARM_REACH_CACHE` (default `~/.cache/arm-reach`), keyed by the
-source, the flags and the CPU, and written atomically, so that parallel processes may race.
+source, the flags, the compiler and the CPU, and written atomically, so that parallel
+processes may race.
 """
 
 from __future__ import annotations

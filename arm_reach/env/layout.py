@@ -19,8 +19,3 @@ def target_set(config: TargetSetConfig, reach: float,
             points.append(np.stack([d * np.cos(el) * np.cos(az), d * np.cos(el) * np.sin(az),
                                     np.full_like(az, d * np.sin(el))], axis=-1))
     return np.concatenate(points) + np.asarray(base, float)
-
-
-def set_size(config: TargetSetConfig) -> int:
-    """Number of targets in a set."""
-    return len(config.elevations_deg) * len(config.radii) * config.azimuths

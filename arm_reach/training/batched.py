@@ -73,19 +73,42 @@ class RawArm:
         mujoco.mj_step1(m, d)
 
 
-def step_arms(arms: list[RawArm], rows: np.ndarray, ctrl: np.ndarray
-              ) -> tuple[np.ndarray, np.ndarray]:
-    """Set the servo targets `ctrl[i]` of arms `rows`, step their physics, and return their
-    joint positions and fingertips, one row each."""
-    q = np.empty((len(rows), len(arms[0].qidx)))
-    tip = np.empty((len(rows), 3))
-    for j, i in enumerate(rows):
-        arm = arms[i]
-        arm.ctrl[:] = ctrl[i]
-        arm.step()
-        q[j] = arm.qpos[arm.qidx]
-        tip[j] = arm.tip
-    return q, tip
+class RawArms:
+    """The arms of several environments (`RawArm` each), stepped as `Environment.step` steps
+    each one: the task's `before_step` (an action moves the servo targets by `scale` of it,
+    within the servo bounds), the physics, and the next observation. An episode's target and
+    its features are read at `start`, after the environment's reset: fixed within it."""
+
+    def __init__(self, envs: list, obs_dim: int):
+        self.arms = [RawArm(env) for env in envs]
+        physics = self.arms[0].physics
+        self.lo, self.hi = physics.servo_bounds
+        self.scale = envs[0].task._scale
+        self.n_joint_feat = 2 * physics.n_joints
+        self.ctrl = np.zeros((len(envs), len(self.arms[0].ctrl)))
+        self.target = np.zeros((len(envs), 3))
+        self.feat = np.zeros((len(envs), obs_dim - self.n_joint_feat))
+
+    def start(self, i: int, obs: np.ndarray) -> None:
+        """Arm i's episode begins: its environment has just been reset, to observation `obs`."""
+        self.feat[i] = obs[self.n_joint_feat:]
+        self.ctrl[i] = self.arms[i].ctrl
+        self.target[i] = self.arms[i].physics.target_position()
+
+    def step(self, rows: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Arms `rows` take actions `a` (in [-1, 1], one row each): their next observations,
+        and their fingertips' distances to their targets."""
+        self.ctrl[rows] = np.clip(self.ctrl[rows] + a * self.scale, self.lo, self.hi)
+        q = np.empty((len(rows), len(self.arms[0].qidx)))
+        tip = np.empty((len(rows), 3))
+        for j, i in enumerate(rows):
+            arm = self.arms[i]
+            arm.ctrl[:] = self.ctrl[i]
+            arm.step()
+            q[j] = arm.qpos[arm.qidx]
+            tip[j] = arm.tip
+        obs = np.concatenate([joint_features(q), self.feat[rows]], axis=1)
+        return obs, distance(tip, self.target[rows])
 
 
 def check_group(configs: list[Config]) -> None:
@@ -110,16 +133,10 @@ def drive_batched(runs: list[Requests], learners: list[Learner], agent: DDPG,
     if any((lr.local.bank, lr.local.row, lr.main.bank, lr.main.row) != (local, i, main, i)
            for i, lr in enumerate(learners)) or local.members != m:
         raise ValueError("member i of a batched group must hold row i of its memory banks")
-    arms = [RawArm(lr.env) for lr in learners]
-    n_act, obs_dim = agent.action_dim, agent.obs_dim
-    lo, hi = arms[0].physics.servo_bounds
-    scale = learners[0].env.task._scale
-    n_joint_feat = 2 * arms[0].physics.n_joints
+    group = RawArms([lr.env for lr in learners], agent.obs_dim)
+    arms, n_act = group.arms, agent.action_dim
 
-    obs = np.zeros((m, obs_dim))
-    feat = np.zeros((m, obs_dim - n_joint_feat))  # target features: fixed within an episode
-    ctrl = np.zeros((m, n_act))
-    target = np.zeros((m, 3))
+    obs = np.zeros((m, agent.obs_dim))
     size, sigma = np.zeros(m), np.zeros(m)
     to_main = np.zeros(m, bool)
     steps = np.zeros(m, np.int64)
@@ -134,9 +151,7 @@ def drive_batched(runs: list[Requests], learners: list[Learner], agent: DDPG,
         env = learners[i].env
         env.task.target_size = ep.size
         obs[i] = env.reset().observation["observation"]
-        feat[i] = obs[i, n_joint_feat:]
-        ctrl[i] = arms[i].ctrl
-        target[i] = env.physics.target_position()
+        group.start(i, obs[i])
         size[i], sigma[i], to_main[i], traces[i] = ep.size, ep.sigma, ep.to_main, ep.trace
         steps[i] = 0
         warnings[i] = arms[i].warnings()
@@ -163,12 +178,9 @@ def drive_batched(runs: list[Requests], learners: list[Learner], agent: DDPG,
             for i in rows:
                 noise[i] = learners[i].noise_rng.uniform(-sigma[i], sigma[i], n_act)
             a = np.clip(actions[rows] + noise[rows], -1, 1)
-            ctrl[rows] = np.clip(ctrl[rows] + a * scale, lo, hi)  # the task's before_step
-            q, tip = step_arms(arms, rows, ctrl)
-            dist = distance(tip, target[rows])
+            next_obs, dist = group.step(rows, a)
             reached = dist <= size[rows]
             reward = np.where(reached, env_cfg.success_reward, -env_cfg.step_penalty)
-            next_obs = np.concatenate([joint_features(q), feat[rows]], axis=1)
             local.add(rows, obs[rows], a, reward, next_obs, reached, dist)
             main_rows = to_main[rows]
             if main_rows.any():

@@ -76,16 +76,11 @@ class Evaluator:
         counted): returns (ended, reached), one each for `idx`."""
         from dm_control.rl.control import PhysicsError
 
-        from arm_reach.env.physics import distance
-        from arm_reach.env.task import joint_features
-        from arm_reach.training.batched import UNSTABLE, RawArm, step_arms
-        arms = [RawArm(env) for env in self.envs]
-        lo, hi = arms[0].physics.servo_bounds
-        scale = self.envs[0].task._scale
-        n_joint_feat = 2 * arms[0].physics.n_joints
-        feat = obs[:, n_joint_feat:].copy()  # the target's features: fixed within an episode
-        ctrl = np.array([arm.ctrl for arm in arms])
-        target = np.array([env.physics.target_position() for env in self.envs])
+        from arm_reach.training.batched import UNSTABLE, RawArms
+        group = RawArms(self.envs, obs.shape[1])
+        for i in range(len(self.envs)):
+            group.start(i, obs[i])
+        arms = group.arms
         warnings = np.array([arm.warnings() for arm in arms])
         max_steps = self.config.env.max_steps
 
@@ -94,11 +89,8 @@ class Evaluator:
             if not np.isfinite(a).all():  # as the task's before_step refuses them
                 raise ValueError("action: finite numbers in [-1, 1], one per joint; the actor "
                                  "gave a non-finite one")
-            a = np.clip(a, -1.0, 1.0)
-            ctrl[idx] = np.clip(ctrl[idx] + a * scale, lo, hi)
-            q, tip = step_arms(arms, idx, ctrl)
-            reached = distance(tip, target[idx]) <= size
-            obs[idx] = np.concatenate([joint_features(q), feat[idx]], axis=1)
+            obs[idx], dist = group.step(idx, np.clip(a, -1.0, 1.0))
+            reached = dist <= size
             steps[idx] += 1
             ended = reached | (steps[idx] >= max_steps)
             for i in idx[ended]:

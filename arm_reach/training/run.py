@@ -10,6 +10,7 @@ run_dir/
   recordings/story_NNNN.npz   joint trajectories of recorded episodes (config `recording`)
   agent.pt             the final agent (written when the run is complete)
   metrics.json         the final evaluation
+  progress.json        where the run stands, within its story too (`Progress`)
 
 Stories are numbered from 1 wherever a person reads them: the CSVs, the file names, the
 progress lines, the figures, `recording.stories` and `arm-reach video --story`.
@@ -50,7 +51,6 @@ from arm_reach.config import (
     yaml_problem,
 )
 from arm_reach.env import check_target_size, load_physics, make_env, model_digest, target_layout
-from arm_reach.env.layout import set_size
 from arm_reach.errors import RunExistsError, UnstableSimulationError
 from arm_reach.io import (
     RUN_FILES,
@@ -107,8 +107,7 @@ def build_learner(config: Config, agent: MemberView | None = None,
         raise ValueError(f"agent of shape ({agent.obs_dim}, {agent.action_dim}) cannot drive "
                          f"arm {config.env.arm} ({obs_dim}, {n_act})")
     if memories is None:
-        memories = tuple(MemoryBank(1, config.memory.capacity, obs_dim, n_act).member(0)
-                         for _ in range(2))
+        memories = tuple(ReplayMemory(config.memory.capacity, obs_dim, n_act) for _ in range(2))
     return Learner(config=config, env=env, agent=agent, main=memories[0], local=memories[1],
                    noise_rng=np.random.default_rng(seeds["noise"]),
                    sample_rng=np.random.default_rng(seeds["sample"]))
@@ -138,7 +137,7 @@ def check_memory(config: Config, members: int = 1, replay: bool = True) -> None:
         raise ConfigError(f"memory.capacity: {runs} x 2 replay memories of {cap:,} "
                           f"transitions need {memories / 2**30:,.1f} GiB, more than this "
                           f"machine's {total / 2**30:.1f} GiB; allowed are at most {most:,}")
-    counts = {name: set_size(getattr(config.layout, name)) for name in ("train", "test")
+    counts = {name: getattr(config.layout, name).size for name in ("train", "test")
               if ev.every and getattr(ev, name)}
     if total is None or not counts:
         return
