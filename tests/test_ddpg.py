@@ -1,3 +1,5 @@
+import dataclasses
+
 import numpy as np
 import pytest
 import torch
@@ -279,9 +281,16 @@ def test_checkpoint_of_another_shape_is_refused(tmp_path):
         load_agent(tmp_path / "missing.pt")
 
 
-def test_non_finite_loss_stops():
-    agent = DDPG(7, 2, CFG)
+@pytest.mark.parametrize("update", ["torch", "native"])
+def test_non_finite_loss_stops_unless_its_member_is_masked_off(update):
+    cfg = dataclasses.replace(CFG, update=update)
     b = batch(np.random.default_rng(0))
     b.reward[0] = np.inf
+    with pytest.raises(NonFiniteLossError, match="non-finite loss"):
+        DDPG(7, 2, cfg).update(b)
+    two = batch(np.random.default_rng(0), lead=(2,))
+    two.reward[1, 0] = np.inf  # member 1's batch; member 1 does not learn this step
+    c_loss, a_loss = DDPG(7, 2, cfg, seed=[0, 1]).update(two, mask=np.array([True, False]))
+    assert np.isfinite(c_loss[0]) and np.isfinite(a_loss[0])
     with pytest.raises(NonFiniteLossError):
-        agent.update(b)
+        DDPG(7, 2, cfg, seed=[0, 1]).update(two, mask=np.array([False, True]))

@@ -8,7 +8,6 @@ M = 1, just (B, ...). A checkpoint carries the config needed to rebuild it.
 
 from __future__ import annotations
 
-import math
 import sys
 from contextlib import contextmanager
 from pathlib import Path
@@ -268,11 +267,16 @@ class DDPG:
         if self._native is not None:
             c_loss, a_loss = self._native(batch.obs, batch.action, batch.reward, batch.next_obs,
                                           batch.terminal, mask)
-            checked = c_loss + a_loss if mask is None else (c_loss + a_loss)[np.asarray(mask)]
-            if not np.isfinite(checked).all():
-                raise NonFiniteLossError(f"non-finite loss (critic {c_loss.tolist()}, "
-                                         f"actor {a_loss.tolist()})")
-            return c_loss, a_loss
+        else:
+            c_loss, a_loss = self._torch_update(batch, mask)
+        checked = c_loss + a_loss if mask is None else (c_loss + a_loss)[np.asarray(mask, bool)]
+        if not np.isfinite(checked).all():  # NaN and inf propagate
+            raise NonFiniteLossError(f"non-finite loss (critic {c_loss.tolist()}, "
+                                     f"actor {a_loss.tolist()})")
+        return c_loss, a_loss
+
+    def _torch_update(self, batch, mask: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        """`update`'s steps in torch (`agent.update: torch`): the per-member losses."""
         obs, action, next_obs = (self._tensor(x, 2) for x in (batch.obs, batch.action,
                                                               batch.next_obs))
         reward, terminal = (self._tensor(x, 1) for x in (batch.reward, batch.terminal))
@@ -290,10 +294,6 @@ class DDPG:
                     raise
                 raise NativeBuildError(f"agent.compile: torch.compile could not build the "
                                        f"update ({first_line(cxx)}); {COMPILE_ADVICE}") from None
-        checked = c_loss + a_loss if mask is None else (c_loss + a_loss)[on > 0]
-        if not math.isfinite(float(checked.sum())):  # NaN and inf propagate
-            raise NonFiniteLossError(f"non-finite loss (critic {c_loss.tolist()}, "
-                                     f"actor {a_loss.tolist()})")
         return c_loss.cpu().numpy(), a_loss.cpu().numpy()
 
     # --- persistence ----------------------------------------------------------------------
