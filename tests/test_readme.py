@@ -12,3 +12,17 @@ def test_ci_runs_exactly_the_readme_test_command():
                 if ln and not ln.startswith(("#", "set ", "cd "))]
     assert ci_lines == [test_cmds[0]]
     assert "torch==2.13.0" in test_cmds[0]
+
+
+def test_every_set_in_the_user_docs_names_a_config_key():
+    from arm_reach.config import load_config
+    docs = ["README.md", "docs/DESIGN.md", "docs/ASSETS.md"]
+    keys = {k for d in docs for k in re.findall(r"--set ([a-z_][a-z0-9_.]*)=",
+                                                (ROOT / d).read_text())} - {"key.sub"}
+    assert len(keys) >= 5  # the README alone names five
+    config = load_config("paper")
+    for key in sorted(keys):
+        node = config
+        for part in key.split("."):
+            assert hasattr(node, part), f"--set {key}: {part!r} is not a config key"
+            node = getattr(node, part)
