@@ -592,6 +592,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"arm-reach {args.command}: error: out of memory: {e}{hint}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except TrainingDiverged as e:
+        if args.command not in ("train", "compare"):  # evaluate, video: no training to stop
+            print(f"arm-reach {args.command}: error: {e}", file=sys.stderr)
+            return 3
         hint = ""
         if args.command == "compare":
             from arm_reach.io import is_run_dir

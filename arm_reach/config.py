@@ -16,7 +16,6 @@ import math
 import os
 import re
 import reprlib
-import sys
 import types
 import typing
 from dataclasses import dataclass, field
@@ -162,8 +161,7 @@ class CurriculumConfig:
         "simplification", "baseline keeps the target at s_min; simplification adapts it")
     episode_threshold: int = _f(20, "E_thr: episodes at s_min before the size adapts", lo=0)
     performance_threshold: float = _f(0.9, "P_thr: MAS above which the target shrinks", lo=0, hi=1)
-    window: int = _f(20, "episodes in the moving average of success (MAS)", lo=1,
-                     hi=sys.maxsize)  # the most a deque holds
+    window: int = _f(20, "episodes in the moving average of success (MAS)", lo=1)
     s_min: float = _f(0.01, "minimum (true) target radius, metres", lo=0, lo_open=True)
     s_max: float = _f(0.06, "maximum target radius, metres (swept: docs/RESULTS.md)", lo=0,
                       lo_open=True)
@@ -372,6 +370,9 @@ def _convert(tp: Any, value: Any, key: str) -> Any:
     raise ConfigError(f"{key}: expected {_type_name(tp)}, got {show(value)}")
 
 
+INT64_MAX = 2**63 - 1  # the most numpy, torch and a deque (sys.maxsize) hold
+
+
 def _check(f: dataclasses.Field, value: Any, key: str) -> None:
     lo, hi, lo_open = f.metadata.get("lo"), f.metadata.get("hi"), f.metadata.get("lo_open")
     if isinstance(value, tuple) and not value and not f.metadata.get("allow_empty"):
@@ -381,6 +382,10 @@ def _check(f: dataclasses.Field, value: Any, key: str) -> None:
             continue
         if isinstance(v, float) and not math.isfinite(v):
             raise ConfigError(f"{key}: must be a finite number, got {v!r}")
+        if isinstance(v, int) and abs(v) > INT64_MAX:  # what numpy and torch can hold
+            digits = int(abs(v).bit_length() * math.log10(2)) + 1
+            raise ConfigError(f"{key}: must be a 64-bit integer (at most {INT64_MAX:,} in "
+                              f"size), got an integer of about {digits} digits")
         if (lo is not None and (v < lo or (lo_open and v == lo))) or (hi is not None and v > hi):
             lo_s = "" if lo is None else f"{'>' if lo_open else '>='} {lo}"
             hi_s = "" if hi is None else f"<= {hi}"

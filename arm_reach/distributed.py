@@ -36,18 +36,26 @@ def _pack(folder: Path) -> bytes:
 
 
 def _unpack(data: bytes, folder: Path) -> None:
-    """Unpack beside `folder`, then swap it in whole: a failure never leaves half a run."""
+    """Unpack beside `folder`, then swap it in whole: a failure (Ctrl-C included) leaves the
+    old folder or the new one, never half of one and never neither."""
     folder.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(dir=folder.parent, prefix=f".{folder.name}."))
+    old = tmp.with_name(tmp.name + ".old")
     try:
         with tarfile.open(fileobj=io.BytesIO(data), mode="r:gz") as tar:
             tar.extractall(tmp, filter="data")
         if folder.exists():
-            shutil.rmtree(folder)
-        tmp.rename(folder)
+            folder.rename(old)
+        try:
+            tmp.rename(folder)
+        except BaseException:
+            if old.exists():
+                old.rename(folder)
+            raise
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
+    shutil.rmtree(old, ignore_errors=True)
 
 
 def train_packed(config_dict: dict, partial: bytes | None

@@ -6,6 +6,7 @@ import contextlib
 import csv
 import errno
 import io
+import math
 import os
 import re
 import tempfile
@@ -238,10 +239,13 @@ def write_csv(path: Path, columns: list[str], rows: Iterable[dict]) -> None:
     atomic_write_text(path, buf.getvalue())
 
 
-def read_csv(path: Path, columns: list[str] | None = None) -> list[dict]:
+def read_csv(path: Path, columns: list[str] | None = None,
+             kinds: dict[str, str] | None = None) -> list[dict]:
     """The rows of a CSV file with a header (which must be `columns`, if given); a row with
     more or fewer fields than the header (a file cut short or edited by hand) is refused,
-    naming its line."""
+    naming its line. `kinds` names columns that must be there and what their cells hold:
+    "count" (digits), "number" (finite), "number or empty", or "text"; a cell that is not is
+    one error naming the file, the line and the column."""
     path = Path(path)
     if path.is_dir():
         raise ValueError(f"{path}: a folder, where a CSV file belongs")
@@ -266,7 +270,28 @@ def read_csv(path: Path, columns: list[str] | None = None) -> list[dict]:
         if None in row or None in row.values():
             raise ValueError(f"{path}: line {line} has {'more' if None in row else 'fewer'} "
                              "fields than the header; the file is damaged")
+    if kinds:
+        missing = [c for c in kinds if c not in header]
+        if missing and rows:  # (an empty file written before any row has no header to check)
+            raise ValueError(f"{path}: no column {missing[0]!r}; the file is damaged")
+        for line, row in enumerate(rows, start=2):
+            for c, kind in kinds.items():
+                if not _cell_is(row[c], kind):
+                    what = "a count (digits)" if kind == "count" else "a finite number"
+                    raise ValueError(f"{path}: line {line}, column {c!r}: {row[c]!r} is not "
+                                     f"{what}; the file is damaged")
     return rows
+
+
+def _cell_is(cell: str, kind: str) -> bool:
+    if kind == "text" or (cell == "" and kind == "number or empty"):
+        return True
+    if kind == "count":
+        return re.fullmatch(r"[0-9]+", cell) is not None
+    try:
+        return math.isfinite(float(cell))
+    except ValueError:
+        return False
 
 
 def read_json(path: Path | str) -> dict:

@@ -24,13 +24,13 @@ COLORS = {"baseline": "tab:gray", "simplification": "tab:blue"}
 _NAME = re.compile(rf"^(?P<condition>{'|'.join(COLORS)})_seed(?P<seed>\d+)$")
 
 
-# the columns the report reads: "number", "number or empty" (not evaluated), or "text"
-STORY_COLUMNS = {"story": "number", "episodes": "number", "steps": "number",
-                 "cum_steps": "number",
-                 "solved": "number", "train_success": "number or empty",
-                 "test_success": "number or empty", "wall_s": "number"}
-EPISODE_COLUMNS = {"story": "number", "episode": "number", "target_size": "number",
-                   "success": "number", "phase": "text"}
+# the columns the report reads, and what they hold (`io.read_csv`'s kinds)
+STORY_COLUMNS = {"story": "count", "episodes": "count", "steps": "count", "cum_steps": "count",
+                 "solved": "count", "reliability": "number or empty",
+                 "train_success": "number or empty", "test_success": "number or empty",
+                 "wall_s": "number"}
+EPISODE_COLUMNS = {"story": "count", "episode": "count", "target_size": "number",
+                   "success": "count", "phase": "text"}
 
 
 def _table(path: Path, columns: dict[str, str]) -> list[dict]:
@@ -39,22 +39,7 @@ def _table(path: Path, columns: dict[str, str]) -> list[dict]:
     if not path.is_file():
         raise FileNotFoundError(f"{path}: missing, so the run folder is damaged; move the run "
                                 "aside, or rerun it")
-    rows = read_csv(path)
-    if rows:
-        missing = [c for c in columns if c not in rows[0]]
-        if missing:
-            raise ValueError(f"{path}: no column {missing[0]!r}; the file is damaged")
-    for line, row in enumerate(rows, start=2):
-        for c, kind in columns.items():
-            if kind == "text" or (row[c] == "" and kind == "number or empty"):
-                continue
-            try:
-                if not math.isfinite(float(row[c])):
-                    raise ValueError
-            except ValueError:
-                raise ValueError(f"{path}: line {line}, column {c!r}: {row[c]!r} is not a "
-                                 "finite number; the file is damaged") from None
-    return rows
+    return read_csv(path, kinds=columns)
 
 
 def _load_run(d: Path) -> dict:
@@ -252,7 +237,7 @@ def _check_rows(run: dict, config) -> None:
     and every story if the run finished. Rows removed by hand would otherwise drop a story, or
     a whole condition, unseen."""
     d = run["dir"]
-    numbers = [int(float(r["story"])) for r in run["stories"]]
+    numbers = [int(r["story"]) for r in run["stories"]]
     first = 0 if numbers[:1] == [0] else 1  # earlier versions counted stories from 0
     if numbers != list(range(first, first + len(numbers))):
         raise ValueError(f"{d}/stories.csv: its stories are not {first} to "
@@ -266,11 +251,11 @@ def _check_rows(run: dict, config) -> None:
                          "in its config.yaml was edited: the run is damaged")
     # (episodes.csv is written before stories.csv: a kill between them leaves the next
     # story's episodes there, which a resume drops)
-    counts = Counter(int(float(e["story"])) for e in run["episodes"])
+    counts = Counter(int(e["story"]) for e in run["episodes"])
     for r, n in zip(run["stories"], numbers):
-        if counts[n] != int(float(r["episodes"])):
+        if counts[n] != int(r["episodes"]):
             raise ValueError(f"{d}/episodes.csv: holds {counts[n]} episodes of story {n}, but "
-                             f"stories.csv counts {int(float(r['episodes']))}; rows were removed "
+                             f"stories.csv counts {r['episodes']}; rows were removed "
                              "or the file was edited: the file is damaged")
 
 

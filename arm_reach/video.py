@@ -72,6 +72,7 @@ def rollout_video(source: str, out: Path | None, targets: str = "8", episodes: i
     """Noise-free rollouts at S_min from seeded start poses; returns the path and a summary."""
     from arm_reach.env import CONTROL_TIMESTEP, make_env, target_layout
     from arm_reach.training.evaluate import open_agent
+    from arm_reach.training.run import unstable_said
     agent_path = resolve_agent(source)
     out = check_out(out or Path("videos") / f"{default_name(agent_path)}.mp4", "--out",
                     suffix=".mp4")
@@ -82,13 +83,14 @@ def rollout_video(source: str, out: Path | None, targets: str = "8", episodes: i
     check_camera(env.physics.model.ptr, camera)  # before the rollouts
     s_min = config.curriculum.s_min
     traces = []
-    for kind, target in pick_targets(train, test, targets):
-        for k in range(episodes):
-            traces.append(rollout(env, agent, target, s_min))
-            t = traces[-1]
-            outcome = f"reached in {len(t.qpos) - 1} steps" if t.success else "not reached"
-            t.caption = (f"{kind} target r={np.linalg.norm(target[:2]):.3f} m, "
-                         f"episode {k + 1}: {outcome}")
+    with unstable_said():  # an arm's model edited since the run: one error, as train's
+        for kind, target in pick_targets(train, test, targets):
+            for k in range(episodes):
+                traces.append(rollout(env, agent, target, s_min))
+                t = traces[-1]
+                outcome = f"reached in {len(t.qpos) - 1} steps" if t.success else "not reached"
+                t.caption = (f"{kind} target r={np.linalg.norm(target[:2]):.3f} m, "
+                             f"episode {k + 1}: {outcome}")
     frames = render_traces(env.physics, traces, out, size=size, camera=camera,
                            frame_skip=frame_skip, control_timestep=CONTROL_TIMESTEP)
     return out, {"episodes": len(traces), "reached": sum(t.success for t in traces),

@@ -53,20 +53,24 @@ def case(tmp_path):
         AGENTS / "arm_2dof_simplification.yaml", ["memory.capacity=1000"])))
     (wrong / "checkpoint.pt").write_bytes((AGENTS / "arm_2dof_simplification.pt").read_bytes())
     # comparison folders whose one run is damaged in one way each
-    header = "story,episodes,steps,cum_steps,solved,train_success,test_success,wall_s\n"
+    header = ("story,episodes,steps,cum_steps,solved,reliability,train_success,test_success,"
+              "wall_s\n")
     episodes = "story,episode,target_size,success,phase\n1,1,0.04,1,learn\n"
     # and comparison folders whose rows do not add up: a finished run short of a story,
     # episodes removed, a story removed from the middle
     smoke = dump_config(load_config("smoke"))  # 2 stories
-    row = "1,1,10,10,1,0.5,0.5,1.0\n"
+    row = "1,1,10,10,1,1.0,0.5,0.5,1.0\n"
     for name, stories, eps, config, done in [
             ("no_column", "story,steps\n1,10\n", episodes, None, False),
-            ("not_number", header + "1,1,10,10,1,abc,0.5,1.0\n", episodes, None, False),
+            ("not_number", header + "1,1,10,10,1,1.0,abc,0.5,1.0\n", episodes, None, False),
+            ("not_reliability", header + "1,1,10,10,1,abc,0.5,0.5,1.0\n", episodes, None, False),
+            ("half_episode", header + row, episodes.replace("1,1,0.04", "1,1.5,0.04"), None,
+             False),
             ("no_episodes", header + row, None, None, False),
             ("bad_config", header + row, episodes, "seed: [\n", False),
             ("short_of_a_story", header + row, episodes, smoke, True),
-            ("lost_episodes", header + "1,2,10,10,1,0.5,0.5,1.0\n", episodes, smoke, False),
-            ("lost_story", header + row + "3,1,10,20,1,0.5,0.5,1.0\n",
+            ("lost_episodes", header + "1,2,10,10,1,1.0,0.5,0.5,1.0\n", episodes, smoke, False),
+            ("lost_story", header + row + "3,1,10,20,1,1.0,0.5,0.5,1.0\n",
              episodes + "3,1,0.04,1,learn\n", smoke, False)]:
         run = src / name / "baseline_seed0"
         run.mkdir(parents=True)
@@ -84,13 +88,13 @@ def case(tmp_path):
     (latin / "config.yaml").write_bytes("seed: 0\nenv:\n  arm: \xe9\n".encode("latin-1"))
     (src / "not_finite" / "baseline_seed0").mkdir(parents=True)
     (src / "not_finite" / "baseline_seed0" / "stories.csv").write_text(
-        header + "1,1,nan,10,1,0.5,0.5,1.0\n")
+        header + "1,1,nan,10,1,1.0,0.5,0.5,1.0\n")
     (src / "not_finite" / "baseline_seed0" / "episodes.csv").write_text(episodes)
     # a comparison folder with runs of two configs
     for name, over in (("baseline_seed0", []), ("simplification_seed0", ["env.max_steps=50"])):
         run = src / "mixed" / name
         run.mkdir(parents=True)
-        (run / "stories.csv").write_text(header + "1,1,10,10,1,0.5,0.5,1.0\n")
+        (run / "stories.csv").write_text(header + "1,1,10,10,1,1.0,0.5,0.5,1.0\n")
         (run / "episodes.csv").write_text(episodes)
         (run / "config.yaml").write_text(dump_config(load_config("smoke", over)))
     # a run whose stories.csv is a folder
@@ -248,7 +252,7 @@ CASES = [  # (argv, exit code, what the message must name)
      "the key 'gamma' is given twice in one mapping"),
     (["train", "--resume", "{in}/csv_folder"], 2,
      "stories.csv: a folder, where a CSV file belongs"),
-    (["report", "{in}/not_finite"], 2, "column 'steps': 'nan' is not a finite number"),
+    (["report", "{in}/not_finite"], 2, "column 'steps': 'nan' is not a count (digits)"),
     (["report", "{in}/mixed"], 2, "simplification_seed0: run with another config than "
      "baseline_seed0 (env.max_steps: 50 here, 100 there)"),
     (["evaluate", "{in}/no_obs_dim.pt", "--out", "{tmp}/e.json"], 2,
@@ -275,11 +279,15 @@ CASES = [  # (argv, exit code, what the message must name)
     (["report", "{in}/no_column"], 2, "stories.csv: no column 'episodes'"),
     (["report", "{in}/not_number"], 2,
      "stories.csv: line 2, column 'train_success': 'abc' is not a finite number"),
+    (["report", "{in}/not_reliability"], 2,
+     "stories.csv: line 2, column 'reliability': 'abc' is not a finite number"),
+    (["report", "{in}/half_episode"], 2,
+     "episodes.csv: line 2, column 'episode': '1.5' is not a count (digits)"),
     (["report", "{in}/no_episodes"], 2, "episodes.csv: missing"),
     (["report", "{in}/bad_config"], 2, "config.yaml: not valid YAML (line 2, column 1"),
     # values no machine, or no simulation, can run: refused before any work
-    (["train", "smoke", "--out", "{tmp}/run", "--set", "memory.capacity=1180591620717411303424"],
-     2, "memory.capacity: 1 run x 2 replay memories of 1,180,591,620,717,411,303,424 "
+    (["train", "smoke", "--out", "{tmp}/run", "--set", "memory.capacity=1000000000000000000"],
+     2, "memory.capacity: 1 run x 2 replay memories of 1,000,000,000,000,000,000 "
      "transitions need"),
     (["train", "smoke", "--out", "{tmp}/run", "--set", "agent.hidden=[1000000000000]"], 2,
      "agent.hidden: networks of widths [1000000000000] (21,000,000,000,003 parameters)"),
@@ -289,7 +297,8 @@ CASES = [  # (argv, exit code, what the message must name)
       "memory.capacity=1e15"], 2, "agent.batch_size: networks of widths [16] (339 parameters) "
      "and mini-batches of 1,000,000,000,000,000 need at least"),
     (["train", "smoke", "--out", "{tmp}/run", "--set", "curriculum.window=1180591620717411303424"],
-     2, "curriculum.window: must be >= 1 and <= 9223372036854775807"),
+     2, "curriculum.window: must be a 64-bit integer (at most 9,223,372,036,854,775,807 in "
+     "size), got an integer of about 22 digits"),
     (["train", "smoke", "--out", "{tmp}/run", "--set", "env.action_deg=1e9"], 2,
      "env.action_deg: must be > 0 and <= 360, got 1000000000.0"),
     (["train", "smoke", "--out", "{tmp}/run", "--set", "agent.sigma_start=1e308"], 2,
@@ -301,6 +310,13 @@ CASES = [  # (argv, exit code, what the message must name)
     # values Python itself cannot hold or read, said as the others are
     (["layout", "smoke", "--set", "agent.actor_lr=1" + "0" * 400], 2,
      "agent.actor_lr: must be a finite number, got an integer of about 401 digits"),
+    (["train", "smoke", "--out", "{tmp}/run", "--set", "memory.capacity=1" + "0" * 320], 2,
+     "memory.capacity: must be a 64-bit integer (at most 9,223,372,036,854,775,807 in size), "
+     "got an integer of about 321 digits"),
+    (["train", "smoke", "--out", "{tmp}/run", "--set", f"agent.hidden=[8,{2**63}]"], 2,
+     "agent.hidden: must be a 64-bit integer"),
+    (["train", "smoke", "--out", "{tmp}/run", "--set", "env.max_steps=1" + "0" * 310], 2,
+     "env.max_steps: must be a 64-bit integer"),
     (["layout", "smoke", "--set", "seed=" + "[" * 3000 + "]" * 3000], 2,
      "the value is not valid YAML (values nested too deeply)"),
     (["layout", "smoke", "--set", "seed=1" + "0" * 5000], 2,
@@ -825,6 +841,23 @@ def test_an_unstable_simulation_stops_in_one_line_and_leaves_nothing(tmp_path, c
         assert "baseline_seed0: the simulation went unstable" in err  # the member, by name
     assert ("left as it was found" if argv[0] == "train" else "nothing was kept") in err
     assert files(tmp_path) == before and not out.exists()
+
+
+def test_an_agent_whose_arm_went_unstable_since_its_run_is_one_error(tmp_path, capsys):
+    """evaluate: the arm's model file edited since the run (a servo now too stiff) is said as
+    train says an unstable simulation, in one line, exit 3, and no file written."""
+    from arm_reach.resources import data_dir
+    arm, run = tmp_path / "arm.xml", tmp_path / "run"
+    arm.write_text((data_dir("assets") / "arm_2dof.xml").read_text())
+    assert main(["train", "smoke", "--out", str(run), "-q", "--set", f"env.arm={arm}",
+                 "--set", "story.count=1"]) == 0
+    arm.write_text(unstable_arm(tmp_path).read_text())
+    capsys.readouterr()
+    assert main(["evaluate", str(run), "--out", str(tmp_path / "e.json")]) == 3
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err
+    assert err.startswith("arm-reach evaluate: error: the simulation went unstable"), err
+    assert not (tmp_path / "e.json").exists()
 
 
 def test_an_unstable_run_says_one_line_on_the_real_stderr(tmp_path):

@@ -270,6 +270,22 @@ def test_a_member_that_fails_on_a_cluster_brings_back_its_finished_stories(tmp_p
     assert (tmp_path / "baseline_seed0" / "checkpoint.pt").read_text() == (
         "checkpoint.pt of story 1")
 
+    # a stop while the new copy is swapped in leaves the old one whole
+    old = tmp_path / "baseline_seed0"
+    real_rename = Path.rename
+
+    def stopped_at_the_swap(self, target):
+        if Path(target) == old and self.name.startswith(".baseline_seed0.") and \
+                not self.name.endswith(".old"):
+            raise KeyboardInterrupt
+        return real_rename(self, target)
+    monkeypatch.setattr(Path, "rename", stopped_at_the_swap)
+    with pytest.raises(KeyboardInterrupt):
+        distributed._unpack(distributed._pack(tmp_path / "baseline_seed0"), old)
+    monkeypatch.setattr(Path, "rename", real_rename)
+    assert (old / "checkpoint.pt").read_text() == "checkpoint.pt of story 1"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["baseline_seed0"]
+
     def fails_at_once(config, run_dir, resume=False):
         run_dir.mkdir()
         (run_dir / "config.yaml").write_text("begun")

@@ -128,6 +128,15 @@ def _cut(path: Path, keep) -> None:
     path.write_text("".join(keep(lines)))
 
 
+def _set_cell(path: Path, column: str, value: str) -> None:
+    """Line 2's cell in `column` set to `value`."""
+    def edit(lines):
+        cells = lines[1].rstrip("\n").split(",")
+        cells[lines[0].rstrip("\n").split(",").index(column)] = value
+        return [lines[0], ",".join(cells) + "\n", *lines[2:]]
+    _cut(path, edit)
+
+
 @pytest.mark.parametrize("damage,needles", [
     (lambda r: _cut(r / "stories.csv", lambda lines: lines[:1]),
      ["stories.csv: holds 0 rows for stories 1-1", "checkpoint.pt was written after story 1"]),
@@ -136,6 +145,10 @@ def _cut(path: Path, keep) -> None:
     (lambda r: _cut(r / "stories.csv", lambda lines: [lines[0].replace("cum_steps", "cumsteps"),
                                                       *lines[1:]]),
      ["stories.csv: the header has an unknown column 'cumsteps'"]),
+    (lambda r: _set_cell(r / "stories.csv", "solved", "abc"),  # (metrics.json reads it)
+     ["stories.csv: line 2, column 'solved': 'abc' is not a count (digits)"]),
+    (lambda r: _set_cell(r / "episodes.csv", "cum_steps", "1e3"),
+     ["episodes.csv: line 2, column 'cum_steps': '1e3' is not a count (digits)"]),
     (lambda r: (r / "config.yaml").write_text((r / "config.yaml").read_text().replace(
         "seed: 0", "seed: 3")),
      ["config.yaml differs from the config the run was trained with", "seed: 0 there, 3 here"]),
@@ -318,7 +331,7 @@ def test_report_refuses_a_blank_number_before_it_replaces_a_figure(comparison, c
     code, err = run_cli(capsys, "report", comparison)
     assert code == 2
     one_line(err, "simplification_seed1/stories.csv: line 2, column 'steps': '' is not a "
-                  "finite number")
+                  "count (digits)")
     assert {p: p.stat().st_mtime_ns for p in comparison.glob("*.png")} == figures
 
 
@@ -438,10 +451,14 @@ def test_a_story_checkpoint_can_be_evaluated_again_but_not_written_over(stopped,
 
 
 def test_an_empty_recording_is_named_as_one(tmp_path):
-    from arm_reach.training.recording import load_traces
+    from arm_reach.training.recording import load_traces, save_traces
     (tmp_path / "story_0001.npz").write_bytes(b"")
     with pytest.raises(ValueError, match="story_0001.npz: not a readable recording"):
         load_traces(tmp_path / "story_0001.npz")
+    save_traces(tmp_path / "story_0002.npz", [])  # an archive of no episode: no video
+    with pytest.raises(ValueError, match="story_0002.npz: not a readable recording "
+                                         r"\(ValueError: it holds no episode\)"):
+        load_traces(tmp_path / "story_0002.npz")
 
 
 def test_an_unfinished_run_given_to_evaluate_points_to_its_story_agents(stopped, capsys):

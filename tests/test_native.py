@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import torch
@@ -157,17 +159,26 @@ def test_one_member_batches_without_a_member_axis():
 
 
 @pytest.mark.parametrize("cc, cache", [("/bin/false", "cache"), ("/no/such/cc", "cache"),
-                                       (None, "a_file")])
+                                       (None, "a_file"), ("chatty", "cache")])
 def test_no_compiler_is_one_clear_error(monkeypatch, tmp_path, cc, cache):
     monkeypatch.setattr(native_mod, "_lib", None)
     (tmp_path / "a_file").write_text("")
     monkeypatch.setenv("ARM_REACH_CACHE", str(tmp_path / cache / "arm-reach"))
+    if cc == "chatty":  # a compiler that fails as compilers do, on many lines
+        cc = tmp_path / "cc"
+        cc.write_text("#!/bin/sh\necho 'In file included from x.c:1:' >&2\n"
+                      "echo 'x.c:2:10: fatal error: math.h: No such file' >&2\n"
+                      "echo 'compilation terminated.' >&2\nexit 1\n")
+        cc.chmod(0o755)
     if cc:
-        monkeypatch.setenv("CC", cc)
+        monkeypatch.setenv("CC", str(cc))
     agent = DDPG(8, 2, AgentConfig(hidden=(16,), update="native"))  # nothing built yet
     agent.act(np.zeros(8))  # acting (evaluation, videos) needs no compiler
-    with pytest.raises(NativeBuildError, match="agent.update: native"):
+    with pytest.raises(NativeBuildError, match="agent.update: native") as e:
         agent.update(Batch(*(x[0] for x in _batch(np.random.default_rng(0), 1, 8, 2)[:5])))
+    assert "\n" not in str(e.value)
+    if isinstance(cc, Path):
+        assert "(x.c:2:10: fatal error: math.h: No such file)" in str(e.value)
 
 
 def test_train_without_a_compiler_fails_before_any_work(monkeypatch, tmp_path, capsys):

@@ -187,6 +187,27 @@ def test_bad_input_found_after_opengl_is_one_line_and_no_file(smoke_run, tmp_pat
     assert not mp4.exists() and not list(tmp_path.glob("*.mp4*"))
 
 
+@needs_egl
+def test_a_video_of_an_agent_whose_arm_went_unstable_is_one_error(tmp_path):
+    """The arm's model file edited since the run (a servo now too stiff): one line, exit 3,
+    as train says it, and no MP4."""
+    from conftest import unstable_arm
+
+    from arm_reach.resources import data_dir
+    arm, run, mp4 = tmp_path / "arm.xml", tmp_path / "run", tmp_path / "v.mp4"
+    arm.write_text((data_dir("assets") / "arm_2dof.xml").read_text())
+    assert main(["train", "smoke", "--out", str(run), "-q", "--set", f"env.arm={arm}",
+                 "--set", "story.count=1", "--set", "evaluation.every=0"]) == 0
+    arm.write_text(unstable_arm(tmp_path).read_text())
+    proc = subprocess.run([sys.executable, "-m", "arm_reach.cli", "video", str(run), "--out",
+                           str(mp4), "--targets", "2"], env=ENV_EGL, capture_output=True,
+                          text=True, timeout=300)
+    assert proc.returncode == 3, proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+    assert "video: error: the simulation went unstable" in proc.stderr, proc.stderr
+    assert not mp4.exists()
+
+
 def test_size_must_be_a_multiple_of_16():
     from arm_reach.render import make_renderer
     with pytest.raises(ValueError, match="multiple of 16"):

@@ -85,9 +85,13 @@ def library() -> ctypes.CDLL:
         try:
             out = subprocess.run([cc, *flags, str(SOURCE), "-o", tmp, "-lm"],
                                  capture_output=True, text=True)
-            if out.returncode != 0:
-                raise NativeBuildError(f"agent.update: native: {cc} failed to build {SOURCE.name}:"
-                                       f"\n{out.stderr.strip() or '(it printed nothing)'}")
+            if out.returncode != 0:  # its first error line (a compiler prints many)
+                lines = [ln.strip() for ln in out.stderr.splitlines() if ln.strip()]
+                said = next((ln for ln in lines if "error" in ln.lower()),
+                            lines[0] if lines else "it printed nothing")
+                raise NativeBuildError(f"agent.update: native: {cc} failed to build {SOURCE.name}"
+                                       f" ({said}); use agent.update: torch, or set CC to a "
+                                       "working C compiler")
             os.replace(tmp, so)
         except OSError as e:  # the compiler named by CC does not exist
             raise NativeBuildError(f"agent.update: native: cannot run {cc} ({e.strerror}); "

@@ -43,6 +43,8 @@ def load_traces(path: Path) -> list[EpisodeTrace]:
         if not isinstance(z, np.lib.npyio.NpzFile):
             raise ValueError("one array, not an .npz archive")
         with z:
+            if int(z["n"]) < 1:  # train writes none such: a video of it would have no frame
+                raise ValueError("it holds no episode")
             return [EpisodeTrace(qpos=list(z[f"{i}/qpos"]),
                                  target_position=z[f"{i}/target_position"],
                                  target_size=float(z[f"{i}/target_size"]),

@@ -73,11 +73,16 @@ from arm_reach.training.stories import Learner, Requests, drive, run_story
 
 log = logging.getLogger(__name__)
 
-EPISODE_COLUMNS = ["story", "episode", "target_size", "success", "steps", "phase",
-                   "cum_steps", "noise"]
-STORY_COLUMNS = ["story", "target_index", "target_x", "target_y", "target_z", "episodes",
-                 "steps", "cum_steps", "solved", "reliability", "train_success", "test_success",
-                 "train_steps", "test_steps", "main_memory", "local_memory", "wall_s"]
+# the CSVs' columns in order, and what their cells hold (`io.read_csv`'s kinds)
+EPISODE_COLUMNS = {"story": "count", "episode": "count", "target_size": "number",
+                   "success": "count", "steps": "count", "phase": "text", "cum_steps": "count",
+                   "noise": "number"}
+STORY_COLUMNS = {"story": "count", "target_index": "count", "target_x": "number",
+                 "target_y": "number", "target_z": "number", "episodes": "count",
+                 "steps": "count", "cum_steps": "count", "solved": "count",
+                 "reliability": "number or empty", "train_success": "number or empty",
+                 "test_success": "number or empty", "train_steps": "text", "test_steps": "text",
+                 "main_memory": "count", "local_memory": "count", "wall_s": "number"}
 
 
 def _seeds(seed: int) -> dict[str, int]:
@@ -197,11 +202,7 @@ def _kept(run_dir: Path, state: dict) -> tuple[list[dict], list[dict]]:
     kept = []
     for name, columns in (("episodes.csv", EPISODE_COLUMNS), ("stories.csv", STORY_COLUMNS)):
         path = run_dir / name
-        rows = read_csv(path, columns)
-        for line, row in enumerate(rows, start=2):
-            if not str(row.get("story")).isdigit():
-                raise ValueError(f"{path}: line {line}, column 'story': {row.get('story')!r} is "
-                                 "not a story number; the file is damaged")
+        rows = read_csv(path, list(columns), kinds=columns)
         kept.append([r for r in rows if int(r["story"]) <= start])
     episodes, stories = kept
     numbers = [int(r["story"]) for r in stories]
@@ -531,8 +532,8 @@ def _stories(learner: Learner, run_dir: Path, resume: bool,
         stories.append(row)
         if result.traces:
             save_traces(run_dir / "recordings" / f"story_{number:04d}.npz", result.traces)
-        write_csv(run_dir / "episodes.csv", EPISODE_COLUMNS, episodes)
-        write_csv(run_dir / "stories.csv", STORY_COLUMNS, stories)
+        write_csv(run_dir / "episodes.csv", list(EPISODE_COLUMNS), episodes)
+        write_csv(run_dir / "stories.csv", list(STORY_COLUMNS), stories)
         save_agent(run_dir / "checkpoints" / f"story_{number:04d}.pt", learner.agent, config,
                    {"story": number, **{k: _json_safe(v) for k, v in ev.items()}})
         atomic_torch_save(ckpt, {**_state(learner, story + 1, time.perf_counter() - t_run),
