@@ -1,7 +1,7 @@
 """Configuration: YAML -> frozen dataclasses, checked before any work is done.
 
-Every configurable number of `../shared/SPEC.md` is a default here (the control period is
-`arm_reach.env.CONTROL_TIMESTEP`; the timestep, links and joint ranges are in the MJCF). A
+Every configurable number of `../shared/SPEC.md` is a default here (the timestep, links and
+joint ranges are in the MJCF). A
 YAML file may name a `base:` file (relative to itself, or a packaged config name) whose values
 it overrides, so configs compose rather than copy. Unknown keys, wrong types and out-of-range
 values raise `ConfigError` naming the dotted key and what is allowed.
@@ -109,6 +109,9 @@ class EnvConfig:
     arm: str = _f("arm_2dof", "arm name in assets/ or a path to an MJCF file (a relative one "
                   "is taken from the current folder, and kept as an absolute path)")
     max_steps: int = _f(800, "steps before an episode is truncated (time limit)", lo=1)
+    control_timestep: float = _f(0.01, "seconds per agent step, the control period (a whole "
+                                 "number of the arm's <option timestep>)", lo=0, hi=1,
+                                 lo_open=True)
     success_reward: float = _f(10.0, "reward on reaching the target (terminal)", lo=-1e6,
                                hi=1e6)
     step_penalty: float = _f(0.001, "cost of every other step (reward -step_penalty)", lo=0,

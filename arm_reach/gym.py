@@ -113,6 +113,7 @@ class ArmReachEnv(gymnasium.Env):
         cfg = load_config(config, overrides)
         env_cfg = cfg.env
         self._env = make_env(env_cfg.arm, seed=0, config=env_cfg)
+        self.metadata = {**self.metadata, "render_fps": 1 / env_cfg.control_timestep}
         physics = self._env.physics
         if target is not None:
             self._targets = self._check_target(physics, xyz)[None]

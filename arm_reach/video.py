@@ -70,7 +70,7 @@ def rollout_video(source: str, out: Path | None, targets: str = "8", episodes: i
                   size: int = 480, camera: str = "top", seed: int = 0,
                   frame_skip: int = 1) -> tuple[Path, dict]:
     """Noise-free rollouts at S_min from seeded start poses; returns the path and a summary."""
-    from arm_reach.env import CONTROL_TIMESTEP, make_env, target_layout
+    from arm_reach.env import make_env, target_layout
     from arm_reach.training.evaluate import open_agent
     from arm_reach.training.run import unstable_said
     agent_path = resolve_agent(source)
@@ -92,7 +92,7 @@ def rollout_video(source: str, out: Path | None, targets: str = "8", episodes: i
                 t.caption = (f"{kind} target r={np.linalg.norm(target[:2]):.3f} m, "
                              f"episode {k + 1}: {outcome}")
     frames = render_traces(env.physics, traces, out, size=size, camera=camera,
-                           frame_skip=frame_skip, control_timestep=CONTROL_TIMESTEP)
+                           frame_skip=frame_skip, control_timestep=config.env.control_timestep)
     return out, {"episodes": len(traces), "reached": sum(t.success for t in traces),
                  "frames": frames}
 
@@ -100,7 +100,7 @@ def rollout_video(source: str, out: Path | None, targets: str = "8", episodes: i
 def curriculum_video(run_dir: Path, story: int, out: Path | None, size: int = 480,
                      camera: str = "top", frame_skip: int = 4) -> tuple[Path, dict]:
     """The episodes recorded during training in story `story`, target growing and shrinking."""
-    from arm_reach.env import CONTROL_TIMESTEP, load_physics
+    from arm_reach.env import load_physics
     from arm_reach.training.run import load_run_config
     run_dir = Path(run_dir)
     config = load_run_config(run_dir)
@@ -117,6 +117,6 @@ def curriculum_video(run_dir: Path, story: int, out: Path | None, size: int = 48
                              f"(qpos), but the run's arm {config.env.arm!r} has {nq}; the "
                              "recording is of another arm")
     frames = render_traces(physics, traces, out, size=size, camera=camera,
-                           frame_skip=frame_skip, control_timestep=CONTROL_TIMESTEP)
+                           frame_skip=frame_skip, control_timestep=config.env.control_timestep)
     return out, {"episodes": len(traces), "reached": sum(t.success for t in traces),
                  "frames": frames}

@@ -28,6 +28,7 @@ def without_wall(rows):
     ["memory.main_episodes=reached", "curriculum.s_min=0.06", "env.action_deg=5",
      "curriculum.performance_threshold=0.5"],  # reached episodes at S_min, in R_M for story 2
     ["agent.update=native", "env.arm=arm_6dof", "story.count=1", "story.max_episodes=4"],
+    ["env.control_timestep=0.02", "story.count=1"],  # 10 sub-steps a step, not 5
 ])
 def test_batched_and_reference_runs_are_identical(tmp_path, overrides):
     config = load_config("smoke", overrides)
@@ -76,7 +77,7 @@ def test_mujoco_warnings_stop_the_batched_run(tmp_path, monkeypatch):
 
 
 @pytest.mark.parametrize("overrides", [[], ["env.arm=arm_6dof"], ["env.joints=kinematic"],
-                                       ["env.observe_size=true"]])
+                                       ["env.observe_size=true"], ["env.control_timestep=0.02"]])
 def test_the_batched_evaluation_is_the_reference_one(monkeypatch, overrides):
     """Evaluation on raw MuJoCo (the default) is evaluation through dm_control's
     Environment.step: the actor sees the same observations, step for step, and the same

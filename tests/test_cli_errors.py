@@ -299,6 +299,11 @@ CASES = [  # (argv, exit code, what the message must name)
     (["train", "smoke", "--out", "{tmp}/run", "--set", "curriculum.window=1180591620717411303424"],
      2, "curriculum.window: must be a 64-bit integer (at most 9,223,372,036,854,775,807 in "
      "size), got an integer of about 22 digits"),
+    (["train", "smoke", "--out", "{tmp}/run", "--set", "env.control_timestep=0.003"], 2,
+     "env.control_timestep: 0.003 s is not a whole number of arm_2dof's <option timestep> "
+     "0.002 s; allowed are 0.002, 0.004, 0.006, ..."),
+    (["train", "smoke", "--out", "{tmp}/run", "--set", "env.control_timestep=0"], 2,
+     "env.control_timestep: must be > 0 and <= 1, got 0"),
     (["train", "smoke", "--out", "{tmp}/run", "--set", "env.action_deg=1e9"], 2,
      "env.action_deg: must be > 0 and <= 360, got 1000000000.0"),
     (["train", "smoke", "--out", "{tmp}/run", "--set", "agent.sigma_start=1e308"], 2,

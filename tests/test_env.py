@@ -302,3 +302,13 @@ def test_make_env_takes_numpy_integer_seeds_and_paths():
     a = make_env(resolve_arm("arm_2dof"), seed=np.uint32(3)).reset().observation["observation"]
     b = make_env("arm_2dof", seed=3).reset().observation["observation"]
     np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("period, n_sub", [(0.01, 5), (0.02, 10), (0.002, 1)])
+def test_the_control_period_is_a_config_value(period, n_sub):
+    env = make_env("arm_2dof", seed=0, config=EnvConfig(control_timestep=period))
+    env.reset()
+    t0 = env.physics.time()
+    env.step(np.zeros(2))
+    assert env.control_timestep() == pytest.approx(period)
+    assert env.physics.time() - t0 == pytest.approx(n_sub * 0.002)

@@ -23,8 +23,6 @@ from arm_reach.env.task import (
 )
 from arm_reach.resources import arm_key, resolve_arm
 
-CONTROL_TIMESTEP = 0.01  # seconds per agent step (SPEC section 2)
-
 __all__ = ["ArmPhysics", "ReachEnvironment", "ReachTask", "load_physics", "make_env",
            "check_target_size", "model_digest", "target_features", "target_layout"]
 
@@ -101,10 +99,12 @@ def make_env(arm: str | Path | None = None, seed: int | None = 0,
                              "in both")
     physics = load_physics(arm)
     physics.kinematic = config.joints == "kinematic"
-    n_sub = round(CONTROL_TIMESTEP / physics.timestep())
-    if n_sub < 1 or abs(n_sub * physics.timestep() - CONTROL_TIMESTEP) > 1e-9:
-        raise ValueError(f"{arm}: <option timestep> {physics.timestep()} must divide the control "
-                         f"period {CONTROL_TIMESTEP} s (e.g. 0.002 or 0.005)")
+    period, dt = config.control_timestep, physics.timestep()
+    n_sub = round(period / dt)
+    if n_sub < 1 or abs(n_sub * dt - period) > 1e-9:
+        raise ConfigError(f"env.control_timestep: {period} s is not a whole number of {arm}'s "
+                          f"<option timestep> {dt} s; allowed are {dt:g}, {2 * dt:g}, "
+                          f"{3 * dt:g}, ...")
     task = ReachTask(config, random=np.random.RandomState(seed))
     env = ReachEnvironment(physics, task, n_sub_steps=n_sub,
                            time_limit=config.max_steps * physics.timestep() * n_sub)
