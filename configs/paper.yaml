@@ -4,6 +4,7 @@ seed: 0
 env:
   arm: arm_2dof
   max_steps: 800
+  control_timestep: 0.01  # seconds per agent step: 5 physics steps of 0.002 s (SPEC section 2)
 curriculum:
   condition: simplification
   episode_threshold: 20
