@@ -90,15 +90,3 @@ class TargetSizeController:
             return self.fine_tune_left <= 0
         cap = self.story.max_steps
         return self.episode >= self.story.max_episodes or (cap is not None and self.steps >= cap)
-
-    # --- persistence ----------------------------------------------------------------------
-    _STATE = ("episode", "size", "steps", "successes_at_min", "fine_tune_left",
-              "fine_tune_successes")
-
-    def state_dict(self) -> dict:
-        return {**{k: getattr(self, k) for k in self._STATE}, "outcomes": list(self.outcomes)}
-
-    def load_state_dict(self, d: dict) -> None:
-        for k in self._STATE:
-            setattr(self, k, d[k])
-        self.outcomes = deque(d["outcomes"], maxlen=self.c.window)

@@ -64,7 +64,6 @@ def train_packed(config_dict: dict, partial: bytes | None
     `failure()` of the error that stopped it, if one did (then the folder only if a story
     had finished, so that the stories of this sitting are kept). Plain data: an exception
     object may not survive the trip back."""
-    import os
     os.environ.setdefault("MUJOCO_GL", "disable")
     from arm_reach.config import from_dict
     from arm_reach.training.run import train

@@ -59,6 +59,16 @@ RUN_FILES = ("config.yaml", "episodes.csv", "stories.csv", "checkpoint.pt", "age
              "metrics.json", "progress.json")
 # and the files of its stories, by folder
 STORY_FILES = {"checkpoints": r"story_\d+\.pt", "recordings": r"story_\d+\.npz"}
+# its two CSVs' columns in order, and what their cells hold (`read_csv`'s kinds)
+EPISODE_COLUMNS = {"story": "count", "episode": "count", "target_size": "number",
+                   "success": "count", "steps": "count", "phase": "text", "cum_steps": "count",
+                   "noise": "number"}
+STORY_COLUMNS = {"story": "count", "target_index": "count", "target_x": "number",
+                 "target_y": "number", "target_z": "number", "episodes": "count",
+                 "steps": "count", "cum_steps": "count", "solved": "count",
+                 "reliability": "number or empty", "train_success": "number or empty",
+                 "test_success": "number or empty", "train_steps": "text", "test_steps": "text",
+                 "main_memory": "count", "local_memory": "count", "wall_s": "number"}
 
 
 def drop_stale_temporaries(run_dir: Path) -> list[Path]:

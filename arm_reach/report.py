@@ -12,8 +12,9 @@ from collections import Counter, defaultdict
 from pathlib import Path
 
 import numpy as np
-import yaml
 
+from arm_reach.io import EPISODE_COLUMNS as RUN_EPISODES
+from arm_reach.io import STORY_COLUMNS as RUN_STORIES
 from arm_reach.io import atomic_write_text, check_out, read_csv
 
 FIGURES = ("figure4_target_size.png", "figure5_train_success.png", "figure6_test_success.png",
@@ -24,13 +25,12 @@ COLORS = {"baseline": "tab:gray", "simplification": "tab:blue"}
 _NAME = re.compile(rf"^(?P<condition>{'|'.join(COLORS)})_seed(?P<seed>\d+)$")
 
 
-# the columns the report reads, and what they hold (`io.read_csv`'s kinds)
-STORY_COLUMNS = {"story": "count", "episodes": "count", "steps": "count", "cum_steps": "count",
-                 "solved": "count", "reliability": "number or empty",
-                 "train_success": "number or empty", "test_success": "number or empty",
-                 "wall_s": "number"}
-EPISODE_COLUMNS = {"story": "count", "episode": "count", "target_size": "number",
-                   "success": "count", "phase": "text"}
+# the columns the report reads (a run of an earlier version may have had fewer of the others)
+STORY_COLUMNS = {c: RUN_STORIES[c] for c in (
+    "story", "episodes", "steps", "cum_steps", "solved", "reliability", "train_success",
+    "test_success", "wall_s")}
+EPISODE_COLUMNS = {c: RUN_EPISODES[c] for c in (
+    "story", "episode", "target_size", "success", "phase")}
 
 
 def _table(path: Path, columns: dict[str, str]) -> list[dict]:
@@ -201,8 +201,7 @@ def _plot_target_size(runs: dict, story: int, path: Path) -> None:
         r = min(rs, key=lambda r: r["seed"])
         if len(r["stories"]) < story:
             continue
-        number = r["stories"][story - 1]["story"]  # (runs before 2026-12-14 counted from 0)
-        eps = [e for e in r["episodes"] if e["story"] == number]
+        eps = [e for e in r["episodes"] if e["story"] == str(story)]
         if not eps:
             continue
         x = np.array([int(e["episode"]) for e in eps])
@@ -232,17 +231,14 @@ def _fmt_ci(mean: float, lo: float, hi: float, digits: int = 0) -> str:
 
 
 def _check_rows(run: dict, config) -> None:
-    """A run's rows, checked against each other and its config: stories 1 to n in order (0
-    to n - 1 in runs of earlier versions), each with the episodes stories.csv counts for it,
-    and every story if the run finished. Rows removed by hand would otherwise drop a story, or
-    a whole condition, unseen."""
+    """A run's rows, checked against each other and its config: stories 1 to n in order,
+    each with the episodes stories.csv counts for it, and every story if the run finished.
+    Rows removed by hand would otherwise drop a story, or a whole condition, unseen."""
     d = run["dir"]
     numbers = [int(r["story"]) for r in run["stories"]]
-    first = 0 if numbers[:1] == [0] else 1  # earlier versions counted stories from 0
-    if numbers != list(range(first, first + len(numbers))):
-        raise ValueError(f"{d}/stories.csv: its stories are not {first} to "
-                         f"{first + len(numbers) - 1} in order; rows were removed or the file "
-                         "was edited: the file is damaged")
+    if numbers != list(range(1, len(numbers) + 1)):
+        raise ValueError(f"{d}/stories.csv: its stories are not 1 to {len(numbers)} in order; "
+                         "rows were removed or the file was edited: the file is damaged")
     total = config.stories
     if run["done"] and len(numbers) != total:
         raise ValueError(f"{d}/stories.csv: holds {len(numbers)} "
@@ -259,9 +255,10 @@ def _check_rows(run: dict, config) -> None:
                              "or the file was edited: the file is damaged")
 
 
-def check_runs(runs: dict) -> None:
+def check_runs(runs: dict):
     """Refuse runs that differ in more than their seed and condition: the report would set
-    them side by side as one comparison; and runs whose rows do not add up (`_check_rows`)."""
+    them side by side as one comparison; and runs whose rows do not add up (`_check_rows`).
+    Returns the config they share (the first run's, seed and condition aside)."""
     from arm_reach.config import ConfigError, member_differences
     from arm_reach.training.run import load_run_config
     first = None
@@ -277,31 +274,13 @@ def check_runs(runs: dict) -> None:
             raise ConfigError(f"{r['dir']}: run with another config than {first[0]} ({key}: "
                               f"{b!r} here, {a!r} there); a comparison folder holds the runs "
                               "of one config: move the others out")
+    return first[1]
 
 
-def _rules(runs: dict) -> str:
-    """The story end rule and caps, from the runs' resolved configs."""
-    from arm_reach.config import ConfigError, read_yaml, yaml_problem
-    seen = set()
-    for rs in runs.values():
-        for r in rs:
-            path = r["dir"] / "config.yaml"
-            try:
-                data = read_yaml(path.read_text()) if path.is_file() else {}
-            except yaml.YAMLError as e:
-                raise ConfigError(f"{path}: not valid YAML ({yaml_problem(e)}); the run's "
-                                  "config is damaged") from None
-            except UnicodeDecodeError as e:
-                raise ConfigError(f"{path}: not UTF-8 text ({e.reason} at byte {e.start}); the "
-                                  "run's config is damaged") from None
-            st = (data.get("story") if isinstance(data, dict) else None) or {}
-            if not isinstance(st, dict):
-                raise ConfigError(f"{path}: story: expected a mapping; the run's config is "
-                                  "damaged")
-            seen.add((st.get("end_rule", "cumulative"), st.get("max_steps"),
-                      st.get("max_episodes")))
-    return "; ".join(f"end rule `{rule}`, cap {cap or 'none'} learning steps and {eps} "
-                     "episodes per story" for rule, cap, eps in sorted(seen, key=str))
+def _rules(story) -> str:
+    """The story end rule and caps (a `StoryConfig`), as the report's first line says them."""
+    return (f"end rule `{story.end_rule}`, cap {story.max_steps or 'none'} learning steps and "
+            f"{story.max_episodes} episodes per story")
 
 
 def median_run(runs: list[dict], story: int) -> dict | None:
@@ -346,7 +325,7 @@ def _per_story(runs: dict) -> list[str]:
                 continue
             solved = sum(row["solved"] == "1" for row in rows)
             steps = np.mean([float(row["steps"]) for row in rows])
-            rel = _nanmean(np.array([float(row.get("reliability") or "nan") for row in rows]))
+            rel = _nanmean(np.array([float(row["reliability"] or "nan") for row in rows]))
             cells.append(f"{solved}/{len(rows)}, {steps:,.0f}, "
                          f"{'-' if not math.isfinite(rel) else f'{rel:.2f}'}")
         lines.append(f"| {j + 1} | " + " | ".join(cells) + " |")
@@ -360,8 +339,7 @@ def report(out: Path, figures: Path | None = None, story_for_fig4: int = 1,
     out = Path(out)
     figures = Path(figures) if figures else out
     runs = load_runs(out)
-    rules = _rules(runs)  # reads every run's config: a damaged one stops the report here
-    check_runs(runs)
+    rules = _rules(check_runs(runs).story)  # every run's config read: a damaged one stops here
     check_out(out / "results.md", "results.md")  # before any figure is replaced
     for name in FIGURES:
         check_out(figures / name, "--figures")

@@ -140,7 +140,7 @@ CASES = [  # (argv, exit code, what the message must name)
      "story.end_rule"),
     (["train", "smoke", "--out", "{tmp}/run", "--set", "story.count=None"], 2,
      "story.count: expected int, got 'None'; or null (written null or ~)"),
-    (["report", "{in}/latin1_config"], 2, "config.yaml: not UTF-8 text"),
+    (["report", "{in}/latin1_config"], 2, "config.yaml: not a text file in UTF-8"),
     (["report", "{in}/jaco_runs"], 2, "no run directories (baseline_seedN or "),
     (["report", "{in}/lost_checkpoint"], 2, "one run directory, not a comparison folder"),
     (["evaluate", "arm_2dof_simplification", "--out", "{in}"], 2, "--out"),

@@ -82,16 +82,6 @@ def test_mas_over_a_window_not_yet_full_counts_the_missing_episodes_as_failures(
     assert ctl.mas() == pytest.approx(2 / 4)
 
 
-def test_state_round_trip():
-    _, ctl = run([0, 0, 0, 0, 1, 1])
-    other = TargetSizeController(C, S)
-    other.load_state_dict(ctl.state_dict())
-    for _ in range(5):
-        assert other.next_size() == ctl.next_size() and other.phase == ctl.phase
-        other.record(True)
-        ctl.record(True)
-
-
 def test_consecutive_rule_resets_the_count_on_a_failure():
     story = StoryConfig(reliable_successes=3, fine_tune_episodes=2, max_episodes=100)
     _, ctl = run([1, 1, 0, 1, 1], curriculum=BASE, story=story)  # all at S_min

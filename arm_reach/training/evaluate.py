@@ -67,9 +67,9 @@ def evaluate_agent(source: str | Path, out: str | Path | None = None,
     train, test = target_layout(physics, config.layout)
     evaluator = Evaluator(config, {"train": train, "test": test})
     check_fits(path, agent, evaluator.envs[0], config.env.arm)
-    from arm_reach.training.run import unstable_said
+    from arm_reach.training.run import _json_safe, unstable_said
     with unstable_said():  # an arm's model edited since the run: one error, as train's
         result = evaluator.run(agent, on_done)
-    clean = {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in result.items()}
+    clean = {k: _json_safe(v) for k, v in result.items()}
     atomic_write_text(out, json.dumps({"agent": str(path), **clean}, indent=2) + "\n")
     return {**result, "table": _table(result), "path": out}

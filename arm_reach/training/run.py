@@ -53,7 +53,9 @@ from arm_reach.config import (
 from arm_reach.env import check_target_size, load_physics, make_env, model_digest, target_layout
 from arm_reach.errors import RunExistsError, UnstableSimulationError
 from arm_reach.io import (
+    EPISODE_COLUMNS,
     RUN_FILES,
+    STORY_COLUMNS,
     atomic_torch_save,
     atomic_write_text,
     check_out,
@@ -72,17 +74,6 @@ from arm_reach.training.recording import save_traces
 from arm_reach.training.stories import Learner, Requests, drive, run_story
 
 log = logging.getLogger(__name__)
-
-# the CSVs' columns in order, and what their cells hold (`io.read_csv`'s kinds)
-EPISODE_COLUMNS = {"story": "count", "episode": "count", "target_size": "number",
-                   "success": "count", "steps": "count", "phase": "text", "cum_steps": "count",
-                   "noise": "number"}
-STORY_COLUMNS = {"story": "count", "target_index": "count", "target_x": "number",
-                 "target_y": "number", "target_z": "number", "episodes": "count",
-                 "steps": "count", "cum_steps": "count", "solved": "count",
-                 "reliability": "number or empty", "train_success": "number or empty",
-                 "test_success": "number or empty", "train_steps": "text", "test_steps": "text",
-                 "main_memory": "count", "local_memory": "count", "wall_s": "number"}
 
 
 def _seeds(seed: int) -> dict[str, int]:
