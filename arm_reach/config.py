@@ -454,16 +454,22 @@ def resolve_config_path(name: str | Path) -> Path:
                       f"{names}")
 
 
+def read_yaml_file(path: Path, damaged: str = "") -> Any:
+    """A YAML file's data: a file that is not YAML, or not text in UTF-8, is one ConfigError
+    naming it, `damaged` appended (what that means for a run)."""
+    try:
+        return read_yaml(Path(path).read_text())
+    except yaml.YAMLError as e:
+        raise ConfigError(f"{path}: not valid YAML ({yaml_problem(e)}){damaged}") from None
+    except UnicodeDecodeError as e:
+        raise ConfigError(f"{path}: not a text file in UTF-8 (byte {e.start}){damaged}") from None
+
+
 def _load_yaml(path: Path, seen: tuple[Path, ...] = ()) -> dict:
     path = path.resolve()
     if path in seen:
         raise ConfigError(f"base: {path} includes itself")
-    try:
-        data = read_yaml(path.read_text())
-    except yaml.YAMLError as e:
-        raise ConfigError(f"{path}: not valid YAML ({yaml_problem(e)})") from None
-    except UnicodeDecodeError as e:
-        raise ConfigError(f"{path}: not a text file in UTF-8 (byte {e.start})") from None
+    data = read_yaml_file(path)
     if data is None:  # (not the defaults: a file emptied by mistake would start hours of work)
         raise ConfigError(f"{path}: empty (no keys); write base: paper for the paper's "
                           "settings, then the keys to change")

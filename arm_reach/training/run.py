@@ -28,7 +28,6 @@ from pathlib import Path
 
 import numpy as np
 import torch
-import yaml
 
 from arm_reach.agents import DDPG
 from arm_reach.agents.ddpg import (
@@ -46,9 +45,8 @@ from arm_reach.config import (
     differences,
     dump_config,
     from_dict,
-    read_yaml,
+    read_yaml_file,
     to_dict,
-    yaml_problem,
 )
 from arm_reach.env import check_target_size, load_physics, make_env, model_digest, target_layout
 from arm_reach.errors import RunExistsError, UnstableSimulationError
@@ -304,14 +302,7 @@ def load_run_config(run_dir: Path) -> Config:
     path = Path(run_dir) / "config.yaml"
     if not path.is_file():
         raise FileNotFoundError(f"{run_dir}: {_not_a_run(Path(run_dir))}")
-    try:
-        data = read_yaml(path.read_text())
-    except yaml.YAMLError as e:
-        raise ConfigError(f"{path}: not valid YAML ({yaml_problem(e)}); the run's config is "
-                          "damaged") from None
-    except UnicodeDecodeError:
-        raise ConfigError(f"{path}: not a text file in UTF-8; the run's config is damaged"
-                          ) from None
+    data = read_yaml_file(path, "; the run's config is damaged")
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: the top level must be a mapping; the run's config is damaged")
     try:
