@@ -26,3 +26,19 @@ def test_every_set_in_the_user_docs_names_a_config_key():
         for part in key.split("."):
             assert hasattr(node, part), f"--set {key}: {part!r} is not a config key"
             node = getattr(node, part)
+
+
+def test_every_key_and_value_in_the_user_docs_is_a_setting_a_config_takes():
+    """`section.key: value`, as the docs write a setting, loads as a --set of it would."""
+    from arm_reach.config import load_config
+    docs = ["README.md", "docs/DESIGN.md", "docs/ASSETS.md"]
+    pattern = (r"`((?:env|agent|curriculum|story|memory|layout|evaluation|recording)"
+               r"\.[a-z_]+): ([^`]+)`")
+    settings = {m for d in docs for m in re.findall(pattern, (ROOT / d).read_text())}
+    assert len(settings) >= 5
+    for key, value in sorted(settings):
+        config = load_config("paper", [f"{key}={value}"])
+        node = config
+        for part in key.split("."):
+            node = getattr(node, part)
+        assert str(node).lower() == value.lower(), (key, value, node)
