@@ -36,8 +36,9 @@ def _pack(folder: Path) -> bytes:
 
 
 def _unpack(data: bytes, folder: Path) -> None:
-    """Unpack beside `folder`, then swap it in whole: a failure (Ctrl-C included) leaves the
-    old folder or the new one, never half of one and never neither."""
+    """Unpack beside `folder`, then swap it in whole: an error or a Ctrl-C leaves the old
+    folder or the new one there, never half of one (a hard kill between the two renames can
+    leave the old one beside it, as .NAME.XXXXXXXX.old)."""
     folder.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(dir=folder.parent, prefix=f".{folder.name}."))
     old = tmp.with_name(tmp.name + ".old")

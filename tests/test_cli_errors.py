@@ -64,6 +64,7 @@ def case(tmp_path):
             ("no_column", "story,steps\n1,10\n", episodes, None, False),
             ("not_number", header + "1,1,10,10,1,1.0,abc,0.5,1.0\n", episodes, None, False),
             ("not_reliability", header + "1,1,10,10,1,abc,0.5,0.5,1.0\n", episodes, None, False),
+            ("infinite_wall", header + "1,1,10,10,1,1.0,0.5,0.5,inf\n", episodes, None, False),
             ("half_episode", header + row, episodes.replace("1,1,0.04", "1,1.5,0.04"), None,
              False),
             ("no_episodes", header + row, None, None, False),
@@ -281,6 +282,8 @@ CASES = [  # (argv, exit code, what the message must name)
      "stories.csv: line 2, column 'train_success': 'abc' is not a finite number"),
     (["report", "{in}/not_reliability"], 2,
      "stories.csv: line 2, column 'reliability': 'abc' is not a finite number"),
+    (["report", "{in}/infinite_wall"], 2,
+     "stories.csv: line 2, column 'wall_s': 'inf' is not a finite number"),
     (["report", "{in}/half_episode"], 2,
      "episodes.csv: line 2, column 'episode': '1.5' is not a count (digits)"),
     (["report", "{in}/no_episodes"], 2, "episodes.csv: missing"),
@@ -862,6 +865,7 @@ def test_an_agent_whose_arm_went_unstable_since_its_run_is_one_error(tmp_path, c
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1, err
     assert err.startswith("arm-reach evaluate: error: the simulation went unstable"), err
+    assert err.count("went unstable") == 1 and "MuJoCo warned: mjWARN_BADQACC" in err, err
     assert not (tmp_path / "e.json").exists()
 
 

@@ -76,7 +76,7 @@ class Evaluator:
         counted): returns (ended, reached), one each for `idx`."""
         from dm_control.rl.control import PhysicsError
 
-        from arm_reach.training.batched import UNSTABLE, RawArms
+        from arm_reach.training.batched import RawArms
         group = RawArms(self.envs, obs.shape[1])
         for i in range(len(self.envs)):
             group.start(i, obs[i])
@@ -94,7 +94,7 @@ class Evaluator:
             steps[idx] += 1
             ended = reached | (steps[idx] >= max_steps)
             for i in idx[ended]:
-                if arms[i].warnings() > warnings[i]:
-                    raise PhysicsError(f"{UNSTABLE}: {arms[i].warned()}")
+                if arms[i].warnings() > warnings[i]:  # said as dm_control's step says it: the
+                    raise PhysicsError(arms[i].warned())  # callers add what it means, once
             return ended, reached
         return step
