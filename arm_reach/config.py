@@ -332,6 +332,11 @@ def _type_name(tp: Any) -> str:
     return {type(None): "null"}.get(tp, getattr(tp, "__name__", str(tp)))
 
 
+def _digits(n: int) -> int:
+    """About how many decimal digits `n` has (str() refuses past 4,300)."""
+    return int(abs(n).bit_length() * math.log10(2)) + 1
+
+
 def _convert(tp: Any, value: Any, key: str) -> Any:
     origin = typing.get_origin(tp)
     if hasattr(value, "dtype") and hasattr(value, "tolist"):  # numpy: np.int64(5), an array
@@ -363,9 +368,8 @@ def _convert(tp: Any, value: Any, key: str) -> Any:
         try:
             return float(value)
         except OverflowError:  # an integer beyond any float
-            digits = int(abs(value).bit_length() * math.log10(2)) + 1
             raise ConfigError(f"{key}: must be a finite number, got an integer of about "
-                              f"{digits} digits") from None
+                              f"{_digits(value)} digits") from None
     if tp is int and isinstance(value, float) and value.is_integer():
         return int(value)  # 1e6 written for a count
     if tp in (int, str, bool) and type(value) is tp:
@@ -386,9 +390,8 @@ def _check(f: dataclasses.Field, value: Any, key: str) -> None:
         if isinstance(v, float) and not math.isfinite(v):
             raise ConfigError(f"{key}: must be a finite number, got {v!r}")
         if isinstance(v, int) and abs(v) > INT64_MAX:  # what numpy and torch can hold
-            digits = int(abs(v).bit_length() * math.log10(2)) + 1
             raise ConfigError(f"{key}: must be a 64-bit integer (at most {INT64_MAX:,} in "
-                              f"size), got an integer of about {digits} digits")
+                              f"size), got an integer of about {_digits(v)} digits")
         if (lo is not None and (v < lo or (lo_open and v == lo))) or (hi is not None and v > hi):
             lo_s = "" if lo is None else f"{'>' if lo_open else '>='} {lo}"
             hi_s = "" if hi is None else f"<= {hi}"
