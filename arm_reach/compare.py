@@ -396,4 +396,4 @@ def _run(todo: list[Member], out: Path, workers: int, backend: str, address: str
         run_local(todo, out, workers, on_progress, lockstep)
     else:
         from arm_reach.distributed import run_ray
-        run_ray(todo, out, address, on_progress)
+        run_ray(run_order(todo, out), out, address, on_progress)

@@ -155,6 +155,8 @@ def check_ray() -> None:
 
 def run_ray(todo: list, out: Path, address: str | None,
             on_progress: Callable[[int, int], None] | None = None) -> None:
+    """The members `todo` as Ray tasks, submitted in the order given, one CPU each; a member
+    begun before is sent with its folder and resumes."""
     try:
         import ray
     except ImportError:
@@ -174,8 +176,7 @@ def run_ray(todo: list, out: Path, address: str | None,
     try:
         task = ray.remote(num_cpus=1)(train_packed)
         refs = {}
-        from arm_reach.compare import run_order
-        for m in run_order(todo, out):  # (Ray starts them in about this order)
+        for m in todo:  # (Ray starts them in about this order)
             partial = _pack(out / m.name) if m.status(out) == "resume" else None
             refs[task.remote(to_dict(m.config), partial)] = m
         done, failed = 0, []

@@ -174,12 +174,3 @@ class ReplayMemory:
         for f in FIELDS:
             getattr(self, f)[:self.size] = d[f]
 
-
-def relabel(batch: Batch, size, success_reward: float, step_penalty: float) -> Batch:
-    """`batch` with reward and terminal recomputed for target radius `size` (a number, or one
-    per member shaped to broadcast against the batch, e.g. (M, 1)): the `memory.relabel_size`
-    variant, not the paper's method."""
-    reached = batch.distance <= size
-    return batch._replace(
-        reward=np.where(reached, success_reward, -step_penalty).astype(np.float32),
-        terminal=reached.astype(np.float32))

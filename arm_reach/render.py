@@ -28,13 +28,12 @@ GL_HELP = {
 }
 
 
-def rollout(env, agent, target: np.ndarray, size: float, caption: str = "") -> EpisodeTrace:
+def rollout(env, agent, target: np.ndarray, size: float) -> EpisodeTrace:
     """One noise-free episode of `agent` from the env's next start pose, recorded."""
     env.task.target_position, env.task.target_size = target, size
     ts = env.reset()
     trace = EpisodeTrace(qpos=[env.physics.data.qpos.copy()],
-                         target_position=np.array(target, float), target_size=size,
-                         caption=caption)
+                         target_position=np.array(target, float), target_size=size)
     while not ts.last():
         ts = env.step(agent.act(ts.observation["observation"]))
         trace.qpos.append(env.physics.data.qpos.copy())

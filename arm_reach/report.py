@@ -20,6 +20,7 @@ from arm_reach.io import atomic_write_text, check_out, read_csv
 FIGURES = ("figure4_target_size.png", "figure5_train_success.png", "figure6_test_success.png",
            "figure7_cum_steps.png", "figure8_reliability.png", "figure9_solved.png")
 COLORS = {"baseline": "tab:gray", "simplification": "tab:blue"}
+RESAMPLES = 2000  # of the seeds, for every bootstrap interval
 # a comparison's members: CONDITION_seedN, for compare's two conditions (not any *_seedN: a
 # folder of train's outputs, such as jaco_baseline_seed0, is not a comparison)
 _NAME = re.compile(rf"^(?P<condition>{'|'.join(COLORS)})_seed(?P<seed>\d+)$")
@@ -84,26 +85,25 @@ def load_runs(out: Path) -> dict[str, list[dict]]:
     return dict(runs)
 
 
-def bootstrap_ci(values: np.ndarray, rng: np.random.Generator, n: int = 2000,
-                 stat=np.mean) -> tuple[float, float]:
-    """95 % percentile interval of `stat` over resamples of `values` (NaNs dropped)."""
+def bootstrap_ci(values: np.ndarray, rng: np.random.Generator) -> tuple[float, float]:
+    """95 % percentile interval of the mean over RESAMPLES resamples of `values` (NaNs
+    dropped)."""
     v = np.asarray(values, float)
     v = v[np.isfinite(v)]
     if len(v) == 0:
         return math.nan, math.nan
     if len(v) == 1:
         return float(v[0]), float(v[0])
-    idx = rng.integers(0, len(v), (n, len(v)))
-    s = stat(v[idx], axis=1)
+    s = v[rng.integers(0, len(v), (RESAMPLES, len(v)))].mean(1)
     return float(np.percentile(s, 2.5)), float(np.percentile(s, 97.5))
 
 
-def ratio_ci(a: np.ndarray, b: np.ndarray, rng: np.random.Generator, n: int = 2000
+def ratio_ci(a: np.ndarray, b: np.ndarray, rng: np.random.Generator
              ) -> tuple[float, float, float]:
     """mean(a) / mean(b) with a 95 % interval, resampling each group independently."""
     a, b = np.asarray(a, float), np.asarray(b, float)
-    ra = a[rng.integers(0, len(a), (n, len(a)))].mean(1)
-    rb = b[rng.integers(0, len(b), (n, len(b)))].mean(1)
+    ra = a[rng.integers(0, len(a), (RESAMPLES, len(a)))].mean(1)
+    rb = b[rng.integers(0, len(b), (RESAMPLES, len(b)))].mean(1)
     r = ra / rb
     return float(a.mean() / b.mean()), float(np.percentile(r, 2.5)), float(np.percentile(r, 97.5))
 
@@ -380,10 +380,10 @@ def report(out: Path, figures: Path | None = None, story_for_fig4: int = 1,
             f"| {_fmt_ci(_nanmean(rel), *bootstrap_ci(rel, rng), 2)} "
             f"| {_fmt_ci(wall.mean(), *bootstrap_ci(wall, rng), 1)} |")
     text = ["# Comparison", "", f"Runs in `{out}`; {rules}. Mean over seeds with a 95 % "
-            f"bootstrap interval (2,000 resamples of the seeds), at story {n_st}, the last story "
-            "that every run has finished. Unsolved stories count with the steps they ran to "
-            "their cap; reliability is the success rate of a solved story's fine-tune episodes, "
-            "averaged over the run's solved stories.", "", *lines, ""]
+            f"bootstrap interval ({RESAMPLES:,} resamples of the seeds), at story {n_st}, the "
+            "last story that every run has finished. Unsolved stories count with the steps they "
+            "ran to their cap; reliability is the success rate of a solved story's fine-tune "
+            "episodes, averaged over the run's solved stories.", "", *lines, ""]
     if {"baseline", "simplification"} <= set(last_cum):
         r, lo, hi = ratio_ci(last_cum["simplification"], last_cum["baseline"], rng)
         text += [f"Cumulative learning steps, simplification / baseline: **{r:.2f}** "

@@ -6,7 +6,6 @@ from pathlib import Path
 
 import numpy as np
 
-from arm_reach.agents.ddpg import check_fits
 from arm_reach.io import check_out
 from arm_reach.render import check_camera, render_traces, rollout
 from arm_reach.report import run_name
@@ -71,7 +70,7 @@ def rollout_video(source: str, out: Path | None, targets: str = "8", episodes: i
                   frame_skip: int = 1) -> tuple[Path, dict]:
     """Noise-free rollouts at S_min from seeded start poses; returns the path and a summary."""
     from arm_reach.env import make_env, target_layout
-    from arm_reach.training.evaluate import open_agent
+    from arm_reach.training.evaluate import check_fits, open_agent
     from arm_reach.training.run import unstable_said
     agent_path = resolve_agent(source)
     out = check_out(out or Path("videos") / f"{default_name(agent_path)}.mp4", "--out",

@@ -50,10 +50,10 @@ def test_batched_transitions_equal_the_reference_ones():
     configs = [load_config("smoke", ["story.count=1", f"seed={s}"]) for s in (0, 1)]
     agent, learners = build_lockstep(configs)
     target = np.array([0.1, 0.05, 0.0])
-    drive_batched([stories.run_story(lr, 0, target) for lr in learners], learners, agent)
+    drive_batched([stories.run_story(lr, 1, target) for lr in learners], learners, agent)
     for i, config in enumerate(configs):
         ref = build_learner(config)
-        stories.drive(stories.run_story(ref, 0, target), ref)
+        stories.drive(stories.run_story(ref, 1, target), ref)
         for name in ("local", "main"):
             got, want = getattr(learners[i], name), getattr(ref, name)
             assert len(got) == len(want) > 0, name

@@ -65,22 +65,6 @@ def test_state_round_trip():
         ReplayMemory(7, 3, 2).load_state_dict(mem.state_dict())
 
 
-def test_relabel_recomputes_reward_and_terminal_for_the_current_size():
-    from arm_reach.memory import relabel
-    mem = ReplayMemory(10, 3, 2)
-    for d in (0.005, 0.02, 0.05):  # all stored as successes at a large (0.06 m) target
-        mem.add(np.zeros(3), np.zeros(2), 10.0, np.zeros(3), True, d)
-    b = relabel(mem.sample(50, np.random.default_rng(0)), 0.02, 10.0, 0.001)
-    np.testing.assert_array_equal(b.terminal, (b.distance <= 0.02).astype(np.float32))
-    np.testing.assert_array_equal(b.reward, np.where(b.distance <= 0.02, 10.0, -0.001)
-                                  .astype(np.float32))
-    assert set(b.distance.tolist()) == {0.005, 0.02, 0.05} and b.reward.dtype == np.float32
-    # one size per member, broadcast over a member-major batch
-    per_member = relabel(b._replace(distance=np.stack([b.distance] * 2)), np.array([[0.01], [0.1]]),
-                         10.0, 0.001)
-    assert per_member.terminal[0].sum() < per_member.terminal[1].sum() == 50
-
-
 def test_bank_rows_are_independent_memories():
     from arm_reach.memory import MemoryBank
     bank = MemoryBank(3, 4, 3, 2)

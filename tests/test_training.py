@@ -14,8 +14,9 @@ import yaml
 from conftest import assert_same_agent
 
 from arm_reach.cli import main
-from arm_reach.config import ConfigError, dump_config, load_config
+from arm_reach.config import ConfigError, EnvConfig, dump_config, load_config
 from arm_reach.io import read_csv
+from arm_reach.memory import ReplayMemory
 from arm_reach.training import stories
 from arm_reach.training.run import build_learner, train
 
@@ -42,7 +43,7 @@ def test_story_loop_phases_routing_and_fine_tune(monkeypatch):
 
     monkeypatch.setattr(stories, "run_episode", fake_episode)
     rows = []
-    result = stories.drive(stories.run_story(learner, 0, np.array([0.1, 0.0, 0.0]),
+    result = stories.drive(stories.run_story(learner, 1, np.array([0.1, 0.0, 0.0]),
                                              on_episode=rows.append), learner)
     s_min = cfg.curriculum.s_min
     assert [r["phase"] for r in rows[:2]] == ["init", "init"]
@@ -63,7 +64,7 @@ def test_story_ends_unsolved_after_max_episodes(monkeypatch):
 
     monkeypatch.setattr(stories, "run_episode", never)
     learner = build_learner(cfg)
-    result = stories.drive(stories.run_story(learner, 0, np.array([0.1, 0.0, 0.0])), learner)
+    result = stories.drive(stories.run_story(learner, 1, np.array([0.1, 0.0, 0.0])), learner)
     assert (result.episodes, result.solved) == (7, False)
 
 
@@ -207,6 +208,22 @@ def test_the_main_memory_carries_over_and_each_story_starts_its_local_one_from_i
         assert int(row["local_memory"]) == main_before + sum(int(e["steps"]) for e in mine)
         main_before = int(row["main_memory"])
     assert main_before < config.memory.capacity and main_before > 0
+
+
+def test_relabel_recomputes_reward_and_terminal_for_the_current_size():
+    env = EnvConfig(success_reward=10.0, step_penalty=0.001)
+    mem = ReplayMemory(10, 3, 2)
+    for d in (0.005, 0.02, 0.05):  # all stored as successes at a large (0.06 m) target
+        mem.add(np.zeros(3), np.zeros(2), 10.0, np.zeros(3), True, d)
+    b = stories.relabel(mem.sample(50, np.random.default_rng(0)), 0.02, env)
+    np.testing.assert_array_equal(b.terminal, (b.distance <= 0.02).astype(np.float32))
+    np.testing.assert_array_equal(b.reward, np.where(b.distance <= 0.02, 10.0, -0.001)
+                                  .astype(np.float32))
+    assert set(b.distance.tolist()) == {0.005, 0.02, 0.05} and b.reward.dtype == np.float32
+    # one size per member, broadcast over a member-major batch
+    per_member = stories.relabel(b._replace(distance=np.stack([b.distance] * 2)),
+                                 np.array([[0.01], [0.1]]), env)
+    assert per_member.terminal[0].sum() < per_member.terminal[1].sum() == 50
 
 
 @pytest.mark.parametrize("relabel", [True, False])
@@ -394,7 +411,6 @@ def test_packaged_configs_compose():
 
 
 def test_each_story_starts_from_the_main_memory_and_learns_from_the_local(monkeypatch):
-    from arm_reach.memory import ReplayMemory
     learner = build_learner(load_config("smoke", ["story.max_episodes=2"]))
     learner.main.add(np.ones(7), np.zeros(2), 1.0, np.ones(7), False)  # main: one transition
     for _ in range(5):
@@ -412,7 +428,7 @@ def test_each_story_starts_from_the_main_memory_and_learns_from_the_local(monkey
     monkeypatch.setattr(ReplayMemory, "copy_from", lambda self, other: (
         copies.append((self is learner.local, other is learner.main)), real_copy(self, other)))
     learner.env.task.target_position = np.array([0.5, 0.5, 0.0])
-    stories.drive(stories.run_story(learner, 0, np.array([0.5, 0.5, 0.0])), learner)
+    stories.drive(stories.run_story(learner, 1, np.array([0.5, 0.5, 0.0])), learner)
     assert copies == [(True, True)]  # R_L <- R_M, once, at the story start
     assert sampled_from == {"local"}
     # the stale local transitions are gone: local = main's one + this story's transitions

@@ -336,8 +336,7 @@ class MemberView:
 
     def __init__(self, agent: DDPG, i: int):
         self.agent, self.i = agent, i
-        self.obs_dim, self.action_dim, self.config = agent.obs_dim, agent.action_dim, agent.config
-        self.members = 1
+        self.obs_dim, self.action_dim = agent.obs_dim, agent.action_dim
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         return _act(_member(self.agent.actor, self.i), obs, self.agent.device)
@@ -389,13 +388,3 @@ def load_agent(path: str | Path, device: str = "cpu") -> tuple[DDPG, Config]:
     except ValueError as e:  # networks of another shape, or not finite
         raise ValueError(f"{path}: {e}") from None
     return agent, config
-
-
-def check_fits(path: Path, agent: DDPG, env, arm: str) -> None:
-    """Refuse an agent whose networks do not fit the environment it is to drive (a file of
-    one arm with the config of another)."""
-    want = (env.observation_spec()["observation"].shape[0], env.action_spec().shape[0])
-    if (agent.obs_dim, agent.action_dim) != want:
-        raise ValueError(f"{path}: its networks take {agent.obs_dim} observations and give "
-                         f"{agent.action_dim} actions, but its config's arm {arm!r} has "
-                         f"{want[0]} and {want[1]}; the file is damaged or of another arm")

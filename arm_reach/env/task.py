@@ -55,6 +55,12 @@ def draw_start(physics: ArmPhysics, random: np.random.RandomState) -> bool:
     return False
 
 
+def reward(reached, config: EnvConfig) -> np.ndarray:
+    """The task's reward (SPEC section 2) where the fingertip reached the target or not
+    (`reached` a bool or an array of them): the success reward, or the step penalty."""
+    return np.where(reached, config.success_reward, -config.step_penalty)
+
+
 class ReachTask(base.Task):
     """Reach a target whose position and radius are plain attributes applied at `reset()`.
 
@@ -141,7 +147,7 @@ class ReachTask(base.Task):
         return collections.OrderedDict(observation=np.concatenate(parts))
 
     def get_reward(self, physics: ArmPhysics) -> float:
-        return self.config.success_reward if physics.reached() else -self.config.step_penalty
+        return float(reward(physics.reached(), self.config))
 
     def get_termination(self, physics: ArmPhysics) -> float | None:
         return 0.0 if physics.reached() else None

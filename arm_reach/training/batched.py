@@ -26,10 +26,9 @@ from dm_control.rl.control import PhysicsError
 from arm_reach.agents import DDPG
 from arm_reach.config import Config, ConfigError
 from arm_reach.env.physics import distance, kinematic_step
-from arm_reach.env.task import joint_features
+from arm_reach.env.task import joint_features, reward
 from arm_reach.errors import UnstableSimulationError
-from arm_reach.memory import relabel
-from arm_reach.training.stories import Episode, Learner, Requests
+from arm_reach.training.stories import Episode, Learner, Requests, relabel
 
 UNSTABLE = ("the simulation went unstable; see env.arm's timestep and gains, and "
             "agent.actor_lr and agent.critic_lr. MuJoCo warned")
@@ -180,11 +179,11 @@ def drive_batched(runs: list[Requests], learners: list[Learner], agent: DDPG,
             a = np.clip(actions[rows] + noise[rows], -1, 1)
             next_obs, dist = group.step(rows, a)
             reached = dist <= size[rows]
-            reward = np.where(reached, env_cfg.success_reward, -env_cfg.step_penalty)
-            local.add(rows, obs[rows], a, reward, next_obs, reached, dist)
+            r = reward(reached, env_cfg)
+            local.add(rows, obs[rows], a, r, next_obs, reached, dist)
             main_rows = to_main[rows]
             if main_rows.any():
-                main.add(rows[main_rows], obs[rows][main_rows], a[main_rows], reward[main_rows],
+                main.add(rows[main_rows], obs[rows][main_rows], a[main_rows], r[main_rows],
                          next_obs[main_rows], reached[main_rows], dist[main_rows])
             obs[rows] = next_obs
             steps[rows] += 1
@@ -199,8 +198,7 @@ def drive_batched(runs: list[Requests], learners: list[Learner], agent: DDPG,
                     idx[i] = learners[i].local.sample_indices(batch_size, learners[i].sample_rng)
                 batch = local.gather(idx, distance=cfg.memory.relabel_size)
                 if cfg.memory.relabel_size:
-                    batch = relabel(batch, size[:, None], env_cfg.success_reward,
-                                    env_cfg.step_penalty)
+                    batch = relabel(batch, size[:, None], env_cfg)
                 agent.update(batch, mask=None if learning.all() else learning)
 
             ended = reached | (steps[rows] >= env_cfg.max_steps)

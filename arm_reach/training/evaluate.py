@@ -10,7 +10,6 @@ from pathlib import Path
 import numpy as np
 
 from arm_reach.agents import DDPG, load_agent
-from arm_reach.agents.ddpg import check_fits
 from arm_reach.config import Config, ConfigError
 from arm_reach.env import check_target_size, load_physics, target_layout
 from arm_reach.env.physics import ArmPhysics
@@ -55,6 +54,16 @@ def open_agent(path: Path) -> tuple[DDPG, Config, ArmPhysics]:
     except (FileNotFoundError, ValueError) as e:
         raise ConfigError(f"{path}: the agent's config: {e}") from None
     return agent, config, physics
+
+
+def check_fits(path: Path, agent: DDPG, env, arm: str) -> None:
+    """Refuse an agent whose networks do not fit the environment it is to drive (a file of
+    one arm with the config of another)."""
+    want = (env.observation_spec()["observation"].shape[0], env.action_spec().shape[0])
+    if (agent.obs_dim, agent.action_dim) != want:
+        raise ValueError(f"{path}: its networks take {agent.obs_dim} observations and give "
+                         f"{agent.action_dim} actions, but its config's arm {arm!r} has "
+                         f"{want[0]} and {want[1]}; the file is damaged or of another arm")
 
 
 def evaluate_agent(source: str | Path, out: str | Path | None = None,

@@ -110,7 +110,7 @@ def build_learner(config: Config, agent: MemberView | None = None,
 def story_order(config: Config, n_targets: int) -> np.ndarray:
     """Training targets in the run's shuffled order, cut to `story.count`."""
     order = np.random.default_rng(_seeds(config.seed)["order"]).permutation(n_targets)
-    return order[: config.story.count or n_targets]
+    return order[: config.stories]
 
 
 def check_memory(config: Config, members: int = 1, replay: bool = True) -> None:

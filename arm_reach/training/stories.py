@@ -19,10 +19,11 @@ from typing import NamedTuple
 import numpy as np
 
 from arm_reach.agents.ddpg import MemberView
-from arm_reach.config import Config
+from arm_reach.config import Config, EnvConfig
 from arm_reach.curriculum import TargetSizeController
 from arm_reach.env import ReachEnvironment
-from arm_reach.memory import Batch, ReplayMemory, relabel
+from arm_reach.env.task import reward
+from arm_reach.memory import Batch, ReplayMemory
 from arm_reach.training.recording import EpisodeTrace
 
 
@@ -73,6 +74,15 @@ class Learner:
         return a.sigma_start + frac * (a.sigma_end - a.sigma_start)
 
 
+def relabel(batch: Batch, size, config: EnvConfig) -> Batch:
+    """`batch` with reward and terminal recomputed for target radius `size` (a number, or one
+    per member shaped to broadcast against the batch, e.g. (M, 1)): the `memory.relabel_size`
+    variant, not the paper's method."""
+    reached = batch.distance <= size
+    return batch._replace(reward=reward(reached, config).astype(np.float32),
+                          terminal=reached.astype(np.float32))
+
+
 def run_episode(learner: Learner, episode: Episode) -> Steps:
     """The reference step loop of one episode, learning after every step. Returns
     (success, steps)."""
@@ -97,8 +107,7 @@ def run_episode(learner: Learner, episode: Episode) -> Steps:
         if len(learner.local) >= cfg.batch_size:
             batch = learner.local.sample(cfg.batch_size, learner.sample_rng)
             if mem.relabel_size:
-                env_cfg = learner.config.env
-                batch = relabel(batch, size, env_cfg.success_reward, env_cfg.step_penalty)
+                batch = relabel(batch, size, learner.config.env)
             yield Learn(batch)
         steps += 1
         obs = next_obs
