@@ -69,9 +69,9 @@ def test_a_group_must_share_agent_env_and_memory_settings():
 
 def test_mujoco_warnings_stop_the_batched_run(tmp_path, monkeypatch):
     from arm_reach.errors import UnstableSimulationError
-    from arm_reach.training import batched
+    from arm_reach.env import raw
     counts = iter(range(1000))
-    monkeypatch.setattr(batched.RawArm, "warnings", lambda self: next(counts))  # always more
+    monkeypatch.setattr(raw.RawArm, "warnings", lambda self: next(counts))  # always more
     with pytest.raises(UnstableSimulationError, match="the simulation went unstable"):
         train(load_config("smoke", ["story.count=1", "story.max_episodes=1"]), tmp_path / "r")
 

@@ -907,10 +907,10 @@ def test_an_unstable_member_beside_finished_stories_says_they_are_kept(tmp_path,
                                                                      monkeypatch):
     """A lockstep group of one worker runs in this process: MuJoCo "warns" from the moment
     baseline_seed0 has finished a story on."""
-    from arm_reach.training import batched
+    from arm_reach.env import raw
     out = tmp_path / "cmp"
     counts = iter(range(10**6))
-    monkeypatch.setattr(batched.RawArm, "warnings", lambda self: next(counts) if (
+    monkeypatch.setattr(raw.RawArm, "warnings", lambda self: next(counts) if (
         out / "baseline_seed0" / "stories.csv").exists() else 0)
     assert main(["compare", "smoke", "--seeds", "2", "--conditions", "baseline", "--lockstep",
                  "--workers", "1", "--out", str(out), "-q"]) == 3

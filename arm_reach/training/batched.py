@@ -19,95 +19,18 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-import mujoco
 import numpy as np
 from dm_control.rl.control import PhysicsError
 
 from arm_reach.agents import DDPG
 from arm_reach.config import Config, ConfigError
-from arm_reach.env.physics import distance, kinematic_step
-from arm_reach.env.task import joint_features, reward
+from arm_reach.env.raw import RawArms
+from arm_reach.env.task import reward
 from arm_reach.errors import UnstableSimulationError
 from arm_reach.training.stories import Episode, Learner, Requests, relabel
 
 UNSTABLE = ("the simulation went unstable; see env.arm's timestep and gains, and "
             "agent.actor_lr and agent.critic_lr. MuJoCo warned")
-
-
-class RawArm:
-    """Raw MuJoCo handles of one environment's physics (views stay valid: MjData is reused)."""
-
-    def __init__(self, env):
-        physics = env.physics
-        ids = physics._ids
-        self.physics = physics
-        self.model, self.data = physics.model.ptr, physics.data.ptr
-        self.qpos = self.data.qpos
-        self.ctrl = self.data.ctrl
-        self.tip = self.data.site_xpos[ids["fingertip"]]
-        self.qidx, self.dofs = ids["qpos"], ids["dofs"]
-        self.kinematic = physics.kinematic
-        self.n_sub = env._n_sub_steps
-        self.euler = self.model.opt.integrator != int(mujoco.mjtIntegrator.mjINT_RK4)
-
-    def warnings(self) -> int:
-        return sum(w.number for w in self.data.warning)
-
-    def warned(self) -> str:
-        """MuJoCo's warnings since the episode began (its reset clears them), by name."""
-        return ", ".join(f"{mujoco.mjtWarning(k).name} (info {w.lastinfo})"
-                         for k, w in enumerate(self.data.warning) if w.number)
-
-    def step(self) -> None:
-        """`ArmPhysics.step(n_sub)`: dm_control's legacy step, or the kinematic one."""
-        m, d = self.model, self.data
-        if self.kinematic:
-            kinematic_step(m, d, self.qidx, self.dofs)
-        elif self.euler:
-            mujoco.mj_step2(m, d)
-            if self.n_sub > 1:
-                mujoco.mj_step(m, d, self.n_sub - 1)
-        else:
-            mujoco.mj_step(m, d, self.n_sub)
-        mujoco.mj_step1(m, d)
-
-
-class RawArms:
-    """The arms of several environments (`RawArm` each), stepped as `Environment.step` steps
-    each one: the task's `before_step` (an action moves the servo targets by `scale` of it,
-    within the servo bounds), the physics, and the next observation. An episode's target and
-    its features are read at `start`, after the environment's reset: fixed within it."""
-
-    def __init__(self, envs: list, obs_dim: int):
-        self.arms = [RawArm(env) for env in envs]
-        physics = self.arms[0].physics
-        self.lo, self.hi = physics.servo_bounds
-        self.scale = envs[0].task._scale
-        self.n_joint_feat = 2 * physics.n_joints
-        self.ctrl = np.zeros((len(envs), len(self.arms[0].ctrl)))
-        self.target = np.zeros((len(envs), 3))
-        self.feat = np.zeros((len(envs), obs_dim - self.n_joint_feat))
-
-    def start(self, i: int, obs: np.ndarray) -> None:
-        """Arm i's episode begins: its environment has just been reset, to observation `obs`."""
-        self.feat[i] = obs[self.n_joint_feat:]
-        self.ctrl[i] = self.arms[i].ctrl
-        self.target[i] = self.arms[i].physics.target_position()
-
-    def step(self, rows: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Arms `rows` take actions `a` (in [-1, 1], one row each): their next observations,
-        and their fingertips' distances to their targets."""
-        self.ctrl[rows] = np.clip(self.ctrl[rows] + a * self.scale, self.lo, self.hi)
-        q = np.empty((len(rows), len(self.arms[0].qidx)))
-        tip = np.empty((len(rows), 3))
-        for j, i in enumerate(rows):
-            arm = self.arms[i]
-            arm.ctrl[:] = self.ctrl[i]
-            arm.step()
-            q[j] = arm.qpos[arm.qidx]
-            tip[j] = arm.tip
-        obs = np.concatenate([joint_features(q), self.feat[rows]], axis=1)
-        return obs, distance(tip, self.target[rows])
 
 
 def check_group(configs: list[Config]) -> None:
@@ -141,7 +64,6 @@ def drive_batched(runs: list[Requests], learners: list[Learner], agent: DDPG,
     steps = np.zeros(m, np.int64)
     running = np.zeros(m, bool)
     traces: list = [None] * m
-    warnings = np.zeros(m, np.int64)
     results: list = [None] * m
     noise = np.zeros((m, n_act))
     idx = np.zeros((m, batch_size), np.int64)
@@ -153,7 +75,6 @@ def drive_batched(runs: list[Requests], learners: list[Learner], agent: DDPG,
         group.start(i, obs[i])
         size[i], sigma[i], to_main[i], traces[i] = ep.size, ep.sigma, ep.to_main, ep.trace
         steps[i] = 0
-        warnings[i] = arms[i].warnings()
         running[i] = True
         if ep.trace is not None:
             ep.trace.qpos.append(arms[i].qpos.copy())
@@ -204,8 +125,10 @@ def drive_batched(runs: list[Requests], learners: list[Learner], agent: DDPG,
             ended = reached | (steps[rows] >= env_cfg.max_steps)
             for j in np.flatnonzero(ended):
                 i = rows[j]
-                if arms[i].warnings() > warnings[i]:
-                    raise UnstableSimulationError(f"{UNSTABLE}: {arms[i].warned()}", member=i)
+                try:
+                    group.check(i)
+                except PhysicsError as e:
+                    raise UnstableSimulationError(f"{UNSTABLE}: {e}", member=i) from None
                 running[i] = False
                 send(i, (bool(reached[j]), int(steps[i])))
     finally:  # one member failing (or the update) lets go of every member's run

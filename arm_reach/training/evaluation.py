@@ -16,6 +16,7 @@ import numpy as np
 from arm_reach.agents import DDPG
 from arm_reach.config import Config
 from arm_reach.env import make_env
+from arm_reach.env.raw import RawArms
 
 
 class Evaluator:
@@ -74,14 +75,9 @@ class Evaluator:
         """A step of the environments `idx` on raw MuJoCo, as `Environment.step` would take it
         (the task's `before_step`, the physics, the observation written into `obs`, `steps`
         counted): returns (ended, reached), one each for `idx`."""
-        from dm_control.rl.control import PhysicsError
-
-        from arm_reach.training.batched import RawArms
         group = RawArms(self.envs, obs.shape[1])
         for i in range(len(self.envs)):
             group.start(i, obs[i])
-        arms = group.arms
-        warnings = np.array([arm.warnings() for arm in arms])
         max_steps = self.config.env.max_steps
 
         def step(idx: np.ndarray, actions, steps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -93,8 +89,7 @@ class Evaluator:
             reached = dist <= size
             steps[idx] += 1
             ended = reached | (steps[idx] >= max_steps)
-            for i in idx[ended]:
-                if arms[i].warnings() > warnings[i]:  # said as dm_control's step says it: the
-                    raise PhysicsError(arms[i].warned())  # callers add what it means, once
+            for i in idx[ended]:  # dm_control's PhysicsError, as its step raises it: the
+                group.check(i)  # callers add what it means, once
             return ended, reached
         return step
