@@ -244,12 +244,18 @@ def cmd_layout(args: argparse.Namespace) -> int:
 def cmd_compare(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from arm_reach.compare import compare, members, new_stories, steps_done, stories_done
+    from arm_reach.compare import (
+        check_workers,
+        compare,
+        members,
+        new_stories,
+        steps_done,
+        stories_done,
+    )
     from arm_reach.io import check_out
     from arm_reach.report import report
 
-    if args.workers < 1:
-        raise ValueError(f"--workers: must be >= 1, got {args.workers}")
+    check_workers(args.workers)  # before the configs are read
     todo = members(args.config, args.seeds, [c.strip() for c in args.conditions.split(",")],
                    args.set or [], args.first_seed)
     out = check_out(args.out, "--out", folder=True)
@@ -536,6 +542,10 @@ def main(argv: list[str] | None = None) -> int:
             command.error(message)
     except SystemExit as e:  # --help, or a command line argparse refused (said already)
         return e.code if isinstance(e.code, int) else EXIT_BAD_INPUT
+    for name in (*_PATHS, "out", "figures"):  # `--out=~/x`: no shell expands that "~"
+        value = getattr(args, name, None)
+        if isinstance(value, str) and value.startswith("~"):
+            setattr(args, name, os.path.expanduser(value))
     for name, flag in _PATHS.items():
         value = getattr(args, name, None)
         if value is not None and not str(value).strip():

@@ -39,6 +39,13 @@ class Member:
 
 
 MAX_SEEDS = 10_000  # a sweep's runs per condition; more is a typo, not a plan
+MAX_WORKERS = 1024  # processes on one machine; more is a typo (and overflows a semaphore)
+
+
+def check_workers(workers: int) -> None:
+    if not 1 <= workers <= MAX_WORKERS:
+        raise ValueError(f"--workers: must be 1..{MAX_WORKERS} (processes on this machine, "
+                         f"one a core), got {workers}")
 
 
 def members(config_source: str | Path, seeds: int, conditions: list[str],
@@ -51,8 +58,10 @@ def members(config_source: str | Path, seeds: int, conditions: list[str],
                          f"got {conditions}")
     if not 1 <= seeds <= MAX_SEEDS:
         raise ValueError(f"--seeds: must be 1..{MAX_SEEDS:,} (runs per condition), got {seeds}")
-    if first_seed < 0:
-        raise ValueError(f"--first-seed: must be >= 0, got {first_seed}")
+    from arm_reach.config import INT64_MAX
+    if not 0 <= first_seed <= INT64_MAX - seeds + 1:  # the last seed is a 64-bit integer too
+        raise ValueError(f"--first-seed: must be 0..{INT64_MAX - seeds + 1:,} with --seeds "
+                         f"{seeds}, got {first_seed}")
     for text in overrides:  # compare sets these per member: an override would be lost
         override = parse_override(text)
         for key, flag in (("seed", "--first-seed and --seeds"),
@@ -99,7 +108,7 @@ def check_existing(todo: list[Member], out: Path) -> None:
     one, and the report compares every run in the folder, so a changed command would
     otherwise report the old runs as the new, or set runs of two configs side by side."""
     from arm_reach.config import as_overrides, describe, member_differences
-    from arm_reach.report import check_run, run_name
+    from arm_reach.report import check_name, check_run, run_name
     from arm_reach.training.run import load_run_config
     if not todo or not out.is_dir():
         return
@@ -119,6 +128,7 @@ def check_existing(todo: list[Member], out: Path) -> None:
     for d in sorted(out.iterdir()):
         if run_name(d.name) and (d / "config.yaml").is_file():
             config = load_run_config(d)
+            check_name(d, config)
             if d.name in names and (d / "agent.pt").is_file():  # skipped, then reported
                 check_run(d, config)  # its logs must be whole
             changed = member_differences(config, todo[0].config)
@@ -310,20 +320,19 @@ def compare(todo: list[Member], out: Path, workers: int = 2, backend: str = "loc
     if backend == "local" and address is not None:
         raise ValueError("--address: only with --backend ray (a local comparison runs on this "
                          "machine)")
-    if workers < 1:
-        raise ValueError(f"--workers: must be >= 1, got {workers}")
+    check_workers(workers)
     if backend == "ray":
         from arm_reach.distributed import check_ray, cluster_address
         check_ray()  # before anything is written
         cluster_address(address)  # (run_ray resolves it again, naming where it came from)
-    elif todo:
-        from arm_reach.agents.ddpg import check_update
-        check_update(todo[0].config.agent)  # a C build that cannot be made fails here
     check_not_in_a_run(out)
     check_existing(todo, out)
-    if todo:
+    left = [m for m in todo if m.status(out) != "done"]
+    if left:
         from arm_reach.training.run import check_memory, check_sizes
-        left = [m for m in todo if m.status(out) != "done"]
+        if backend == "local":  # a C build that cannot be made fails here
+            from arm_reach.agents.ddpg import check_update
+            check_update(left[0].config.agent)
         # the runs this machine holds at once (Ray's replay memories are its nodes' to hold)
         at_once = 1 if backend == "ray" else len(left) if lockstep else min(workers, len(left))
         for m in left:  # an arm that cannot be loaded, a target too large, or runs that the

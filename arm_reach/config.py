@@ -32,19 +32,26 @@ class ConfigError(ValueError):
 
 
 class _Loader(yaml.SafeLoader):
-    """YAML as people write configs: `1e-3` is a float (YAML 1.1 reads it as a string), and
-    only true/false are booleans (`yes`, `on`, `no`, `off` stay strings, and a bool field
-    refuses them by name)."""
+    """YAML as people write configs: `1e-3` is a float (YAML 1.1 reads it as a string), only
+    true/false are booleans (`yes`, `on`, `no`, `off` stay strings, and a bool field refuses
+    them by name), and numbers are decimal: `010` is not 8 (octal) nor `1:40` 100 (base 60),
+    and a number field refuses them by name."""
 
 
-_BOOL, _FLOAT = "tag:yaml.org,2002:bool", "tag:yaml.org,2002:float"
+_BOOL, _INT, _FLOAT = ("tag:yaml.org,2002:bool", "tag:yaml.org,2002:int",
+                       "tag:yaml.org,2002:float")
 _Loader.yaml_implicit_resolvers = {
-    k: [(tag, rx) for tag, rx in v if tag != _BOOL]
+    k: [(tag, rx) for tag, rx in v if tag not in (_BOOL, _INT, _FLOAT)]
     for k, v in yaml.SafeLoader.yaml_implicit_resolvers.items()}
 _Loader.add_implicit_resolver(_BOOL, re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"),
                               list("tTfF"))
+_Loader.add_implicit_resolver(_INT, re.compile(r"^[-+]?(?:0|[1-9][0-9_]*)$"),
+                              list("-+0123456789"))
+_DOT_FLOAT = (r"^(?:[-+]?[0-9][0-9_]*\.[0-9_]*(?:[eE][-+][0-9]+)?|\.[0-9][0-9_]*(?:[eE][-+]"
+              r"[0-9]+)?|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$")  # SafeLoader's, less base 60
 _EXP_FLOAT = r"^[-+]?[0-9][0-9_]*(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"  # 1e-3, 2.5E6
-_Loader.add_implicit_resolver(_FLOAT, re.compile(_EXP_FLOAT), list("-+0123456789"))
+for _rx in (_DOT_FLOAT, _EXP_FLOAT):
+    _Loader.add_implicit_resolver(_FLOAT, re.compile(_rx), list("-+0123456789."))
 
 
 def _mapping(loader: _Loader, node: yaml.MappingNode) -> dict:

@@ -16,6 +16,7 @@ import os
 import shutil
 import signal
 import socket
+import sys
 import tarfile
 import tempfile
 import threading
@@ -151,6 +152,9 @@ def check_ray() -> None:
         found = False
     if not found:
         raise ValueError(INSTALL_HINT)
+    if not hasattr(tarfile, "data_filter"):  # run folders travel as tar files, unpacked safely
+        raise ValueError(f"--backend ray: needs Python 3.10.12, 3.11.4 or later (tarfile's data "
+                         f"filter), this is {sys.version.split()[0]}; --backend local runs here")
 
 
 def run_ray(todo: list, out: Path, address: str | None,

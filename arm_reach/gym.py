@@ -115,6 +115,10 @@ class ArmReachEnv(gymnasium.Env):
         self._env = make_env(env_cfg.arm, seed=0, config=env_cfg)
         self.metadata = {**self.metadata, "render_fps": 1 / env_cfg.control_timestep}
         physics = self._env.physics
+        if render_mode == "rgb_array":  # render() draws the camera every packaged arm has
+            from arm_reach.render import check_camera
+            check_camera(physics.model.ptr, "top", "render_mode='rgb_array' (it renders the "
+                         "camera 'top')")
         if target is not None:
             self._targets = self._check_target(physics, xyz)[None]
         else:

@@ -197,7 +197,7 @@ def check_out(path: Path | str, flag: str, folder: bool = False,
         raise ValueError(f"{flag}: {path} is not writable")
     if not folder and path.is_dir():
         raise ValueError(f"{flag}: {path} is a directory; give the path of a file")
-    for parent in path.parents:
+    for parent in () if folder and path.is_dir() else path.parents:  # (files go in the folder)
         if parent.exists():
             if not parent.is_dir():
                 raise ValueError(f"{flag}: {parent} is a file, so {path} cannot be made")

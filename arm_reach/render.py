@@ -115,12 +115,12 @@ def _caption(frame: np.ndarray, text: str) -> np.ndarray:
     return np.asarray(img)
 
 
-def check_camera(model, camera: str) -> None:
+def check_camera(model, camera: str, flag: str = "--camera") -> None:
     """A camera name the MJCF does not define is refused, naming the ones it does."""
     import mujoco
     if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera) < 0:
         have = [model.camera(i).name for i in range(model.ncam)]
-        raise ValueError(f"--camera: no camera {camera!r} in the model; allowed are {have}")
+        raise ValueError(f"{flag}: no camera {camera!r} in the model; allowed are {have}")
 
 
 def render_traces(physics, traces: list[EpisodeTrace], path: Path, size: int = 480,

@@ -65,16 +65,35 @@ def run_name(name: str) -> bool:
     return _NAME.match(name) is not None
 
 
+def check_name(d: Path, config) -> None:
+    """Refuse a member folder whose name (CONDITION_seedN, all that the report and compare
+    read it by) says another condition or seed than its config: a folder copied or renamed
+    by hand would count as another member."""
+    m = _NAME.match(d.name)
+    c, seed = config.curriculum.condition, config.seed
+    if m and (m["condition"], int(m["seed"])) != (c, seed):
+        from arm_reach.config import ConfigError
+        raise ConfigError(f"{d}: its config.yaml is of condition {c!r} and seed {seed}, not "
+                          f"what the folder's name says; rename it {c}_seed{seed}, or move it "
+                          "out (a copy of another member?)")
+
+
 def load_runs(out: Path) -> dict[str, list[dict]]:
     """condition -> [{"seed", "dir", "stories", "episodes", "done"}] for each run in out/."""
     runs: dict[str, list[dict]] = defaultdict(list)
     for d in sorted(Path(out).iterdir()):
         m = _NAME.match(d.name)
-        if not (m and (d / "stories.csv").is_file()):
+        if not m:
             continue
-        run = _load_run(d)
-        if run["stories"] or run["done"]:  # (a finished run with none is refused below)
+        # stories.csv is written at a story's end before checkpoint.pt and agent.pt: only a
+        # run inside its first story has no rows, and it is left out
+        after = next((n for n in ("agent.pt", "checkpoint.pt") if (d / n).exists()), None)
+        run = _load_run(d) if (d / "stories.csv").is_file() or after else None
+        if run and (run["stories"] or run["done"]):  # (a finished run with none: below)
             runs[m["condition"]].append({"seed": int(m["seed"]), **run})
+        elif run:
+            raise ValueError(f"{d}/stories.csv: no story, but {after} is written only after "
+                             "one; the run folder is damaged: move it out, or rerun it")
     if not runs:
         if (Path(out) / "config.yaml").is_file():
             raise FileNotFoundError(f"{out}: one run directory, not a comparison folder; report "
@@ -264,6 +283,7 @@ def check_runs(runs: dict):
     first = None
     for r in sorted((r for rs in runs.values() for r in rs), key=lambda r: r["dir"].name):
         config = load_run_config(r["dir"])  # a run folder without one is refused
+        check_name(r["dir"], config)
         _check_rows(r, config)
         if first is None:
             first = (r["dir"].name, config)

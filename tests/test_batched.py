@@ -68,8 +68,8 @@ def test_a_group_must_share_agent_env_and_memory_settings():
 
 
 def test_mujoco_warnings_stop_the_batched_run(tmp_path, monkeypatch):
-    from arm_reach.errors import UnstableSimulationError
     from arm_reach.env import raw
+    from arm_reach.errors import UnstableSimulationError
     counts = iter(range(1000))
     monkeypatch.setattr(raw.RawArm, "warnings", lambda self: next(counts))  # always more
     with pytest.raises(UnstableSimulationError, match="the simulation went unstable"):

@@ -58,7 +58,7 @@ def case(tmp_path):
     episodes = "story,episode,target_size,success,phase\n1,1,0.04,1,learn\n"
     # and comparison folders whose rows do not add up: a finished run short of a story,
     # episodes removed, a story removed from the middle
-    smoke = dump_config(load_config("smoke"))  # 2 stories
+    smoke = dump_config(load_config("smoke", ["curriculum.condition=baseline"]))  # 2 stories
     row = "1,1,10,10,1,1.0,0.5,0.5,1.0\n"
     for name, stories, eps, config, done in [
             ("no_column", "story,steps\n1,10\n", episodes, None, False),
@@ -92,12 +92,27 @@ def case(tmp_path):
         header + "1,1,nan,10,1,1.0,0.5,0.5,1.0\n")
     (src / "not_finite" / "baseline_seed0" / "episodes.csv").write_text(episodes)
     # a comparison folder with runs of two configs
-    for name, over in (("baseline_seed0", []), ("simplification_seed0", ["env.max_steps=50"])):
+    for name, over in (("baseline_seed0", ["curriculum.condition=baseline"]),
+                       ("simplification_seed0", ["env.max_steps=50"])):
         run = src / "mixed" / name
         run.mkdir(parents=True)
         (run / "stories.csv").write_text(header + "1,1,10,10,1,1.0,0.5,0.5,1.0\n")
         (run / "episodes.csv").write_text(episodes)
         (run / "config.yaml").write_text(dump_config(load_config("smoke", over)))
+    # a member folder copied by hand under another seed's name
+    copied = src / "copied" / "simplification_seed1"
+    copied.mkdir(parents=True)
+    (copied / "stories.csv").write_text(header + row)
+    (copied / "episodes.csv").write_text(episodes)
+    (copied / "config.yaml").write_text(dump_config(load_config("smoke")))  # seed 0
+    # members whose stories.csv was lost after a story (checkpoint.pt is written after it)
+    for name, stories in (("no_stories", None), ("no_story_rows", header)):
+        run = src / name / "baseline_seed0"
+        run.mkdir(parents=True)
+        (run / "config.yaml").write_text(smoke)
+        (run / "checkpoint.pt").write_bytes(b"a checkpoint")
+        if stories:
+            (run / "stories.csv").write_text(stories)
     # a run whose stories.csv is a folder
     odd = src / "csv_folder"
     (odd / "stories.csv").mkdir(parents=True)
@@ -149,6 +164,10 @@ CASES = [  # (argv, exit code, what the message must name)
     (["compare", "smoke", "--workers", "0", "--out", "{tmp}/cmp"], 2, "--workers"),
     (["compare", "smoke", "--seeds", "0", "--out", "{tmp}/cmp"], 2, "--seeds"),
     (["compare", "smoke", "--first-seed", "-1", "--out", "{tmp}/cmp"], 2, "--first-seed"),
+    (["compare", "smoke", "--workers", "2147483647", "--out", "{tmp}/cmp"], 2,
+     "--workers: must be 1..1024"),
+    (["compare", "smoke", "--first-seed", "9223372036854775807", "--seeds", "2", "--out",
+      "{tmp}/cmp"], 2, "--first-seed: must be 0..9,223,372,036,854,775,806 with --seeds 2"),
     (["compare", "smoke", "--conditions", "easy", "--out", "{tmp}/cmp"], 2, "--conditions"),
     (["compare", "smoke", "--conditions", "baseline,baseline", "--out", "{tmp}/cmp"], 2,
      "--conditions: allowed are ['baseline', 'simplification'], each at most once"),
@@ -248,6 +267,13 @@ CASES = [  # (argv, exit code, what the message must name)
      "env.step_penalty: must be >= 0 and <= 1000000.0"),
     (["train", "smoke", "--out", "{tmp}/run", "--set", "recording.stories=[1,1]"], 2,
      "recording.stories: each story at most once, got [1] twice"),
+    # YAML 1.1's octal and base-60 numbers are not read as numbers
+    (["train", "smoke", "--out", "{tmp}/run", "--set", "seed=010"], 2,
+     "seed: expected int, got '010'"),
+    (["train", "smoke", "--out", "{tmp}/run", "--set", "env.max_steps=1:40"], 2,
+     "env.max_steps: expected int, got '1:40'"),
+    (["train", "smoke", "--out", "{tmp}/run", "--set", "agent.actor_lr=1:40.5"], 2,
+     "agent.actor_lr: expected float, got '1:40.5'"),
     (["train", "{in}/listkey.yaml", "--out", "{tmp}/run"], 2, "listkey.yaml: not valid YAML"),
     (["train", "{in}/dup.yaml", "--out", "{tmp}/run"], 2,
      "the key 'gamma' is given twice in one mapping"),
@@ -256,6 +282,15 @@ CASES = [  # (argv, exit code, what the message must name)
     (["report", "{in}/not_finite"], 2, "column 'steps': 'nan' is not a count (digits)"),
     (["report", "{in}/mixed"], 2, "simplification_seed0: run with another config than "
      "baseline_seed0 (env.max_steps: 50 here, 100 there)"),
+    (["report", "{in}/copied"], 2, "simplification_seed1: its config.yaml is of condition "
+     "'simplification' and seed 0, not what the folder's name says; rename it "
+     "simplification_seed0"),
+    (["compare", "smoke", "--seeds", "2", "--out", "{in}/copied"], 2,
+     "rename it simplification_seed0, or move it out"),
+    (["report", "{in}/no_stories"], 2, "baseline_seed0/stories.csv: missing, so the run folder "
+     "is damaged"),
+    (["report", "{in}/no_story_rows"], 2, "baseline_seed0/stories.csv: no story, but "
+     "checkpoint.pt is written only after one"),
     (["evaluate", "{in}/no_obs_dim.pt", "--out", "{tmp}/e.json"], 2,
      "no_obs_dim.pt: a damaged arm-reach agent (no 'obs_dim')"),
     (["evaluate", "{in}/six_as_two.pt", "--out", "{tmp}/e.json"], 2,
@@ -430,6 +465,18 @@ def test_bad_input_gives_one_line_and_leaves_nothing(tmp_path, capsys, monkeypat
     assert "Traceback" not in err
     assert files(tmp_path) == before  # nothing left behind
     assert (src / "a_file").read_text() == "mine"
+
+
+def test_a_tilde_after_an_equals_sign_means_home_as_the_shell_would_have_it(tmp_path,
+                                                                           monkeypatch):
+    """`--out=~/x`: the shell leaves that "~" alone; a folder named "~" is never meant."""
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    (tmp_path / "home").mkdir()
+    (tmp_path / "cwd").mkdir()
+    monkeypatch.chdir(tmp_path / "cwd")
+    assert main(["layout", "smoke", "--out=~/targets.png"]) == 0
+    assert (tmp_path / "home" / "targets.png").is_file()
+    assert not any((tmp_path / "cwd").iterdir())
 
 
 def test_the_hint_to_quote_a_set_value_is_given_where_the_shell_split_it():
@@ -683,6 +730,26 @@ def test_no_cxx_compiler_for_torch_compile_fails_before_any_work(tmp_path, capsy
     err = capsys.readouterr().err
     assert "agent.compile" in err and "g++" in err and "agent.compile: false" in err, err
     assert not run.exists()
+
+
+def test_torch_compile_without_triton_for_a_gpu_is_one_error_naming_the_way_out(monkeypatch):
+    """Checked before any work on a CUDA device (no GPU here: Triton's probe is faked), and
+    said the same way if torch.compile still fails for it at the first update."""
+    import torch._dynamo.exc as dynamo_exc
+    import torch._inductor.exc as inductor_exc
+    import torch.utils._triton
+
+    from arm_reach.agents import ddpg
+    from arm_reach.errors import NativeBuildError
+    monkeypatch.setattr(torch.utils._triton, "has_triton", lambda: False)
+    with pytest.raises(NativeBuildError, match="agent.compile: true on agent.device 'cuda', "
+                       "but torch.compile finds no Triton .* set agent.compile: false"):
+        ddpg.check_compile("cuda")
+    ddpg.check_compile("cpu")  # the CPU's compiled update needs no Triton
+    failed = dynamo_exc.BackendCompilerFailed("inductor", inductor_exc.TritonMissing(None), None)
+    assert isinstance(ddpg._cxx_failed(failed), inductor_exc.TritonMissing)
+    assert ddpg._cxx_failed(dynamo_exc.BackendCompilerFailed(
+        "inductor", ValueError("a bug of the compiled code"), None)) is None
 
 
 def test_a_cxx_compiler_that_fails_at_the_first_update_leaves_nothing(tmp_path):

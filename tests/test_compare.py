@@ -180,6 +180,17 @@ def _can_make_netns() -> bool:
 
 
 @pytest.mark.skipif(not _can_make_netns(), reason="needs root and iproute2 (CI runs as root)")
+def test_ray_backend_on_a_python_without_safe_untar_is_refused(monkeypatch):
+    import importlib.util
+    import tarfile
+
+    from arm_reach import distributed
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name: object())  # ray "installed"
+    monkeypatch.delattr(tarfile, "data_filter")  # as on Python 3.10.0-3.10.11
+    with pytest.raises(ValueError, match=r"--backend ray: needs Python 3\.10\.12, 3\.11\.4"):
+        distributed.check_ray()
+
+
 def test_compare_through_a_real_ray_cluster(tmp_path):
     """A real Ray head in a network namespace whose only address is 127.0.0.1."""
     pytest.importorskip("ray")

@@ -239,12 +239,18 @@ def test_output_paths_that_would_overwrite_inputs_are_refused(finished, tmp_path
     assert sorted(p.name for p in tmp_path.iterdir()) == ["finished"]
 
 
+@pytest.fixture(scope="module")
+def seed1(tmp_path_factory):
+    """A finished smoke run of seed 1, the second member of `comparison`."""
+    return train(load_config("smoke", ["seed=1"]), tmp_path_factory.mktemp("seed1") / "run")
+
+
 @pytest.fixture
-def comparison(runs, tmp_path):
+def comparison(runs, seed1, tmp_path):
     out = tmp_path / "cmp"
     out.mkdir()
-    for name in ("simplification_seed0", "simplification_seed1"):
-        shutil.copytree(runs[0], out / name)
+    shutil.copytree(runs[0], out / "simplification_seed0")
+    shutil.copytree(seed1, out / "simplification_seed1")
     return out
 
 
@@ -303,7 +309,7 @@ def test_an_agent_kept_beside_a_config_of_the_users_is_not_taken_for_a_run(tmp_p
     open_agent(folder / "agent.pt")  # no error
 
 
-def test_export_refuses_an_agent_file_of_another_run(comparison, tmp_path, capsys):
+def test_export_refuses_an_agent_file_of_another_run(comparison, runs, tmp_path, capsys):
     member = comparison / "simplification_seed0"
     shutil.copy(AGENTS / "arm_6dof_simplification.pt", member / "agent.pt")
     code, err = run_cli(capsys, "export", comparison, "--condition", "simplification",
@@ -311,7 +317,7 @@ def test_export_refuses_an_agent_file_of_another_run(comparison, tmp_path, capsy
     assert code == 2
     one_line(err, "agent.pt: not the agent of the run", "env.arm: 'arm_6dof' there")
     (member / "metrics.json").write_text("[1, 2]")
-    shutil.copy(comparison / "simplification_seed1" / "agent.pt", member / "agent.pt")
+    shutil.copy(runs[0] / "agent.pt", member / "agent.pt")  # its own agent back
     code, err = run_cli(capsys, "export", comparison, "--condition", "simplification",
                         "--member", "simplification_seed0", "--out", tmp_path / "a.pt")
     assert code == 2
@@ -403,6 +409,18 @@ def test_checkpoints_hold_the_config_they_were_trained_with(runs):
     assert state["config"]["seed"] == 0
     assert state["config"]["curriculum"]["condition"] == "simplification"
     assert np.isfinite(state["wall_s"])
+
+
+def test_an_existing_output_folder_needs_no_writable_parent(tmp_path, monkeypatch):
+    """A resume, a report, a rerun compare write only inside their folder."""
+    from arm_reach import io
+    (tmp_path / "p" / "r").mkdir(parents=True)
+    monkeypatch.setattr(io, "_writable", lambda folder: Path(folder) != tmp_path / "p")
+    assert io.check_out(tmp_path / "p" / "r", "--out", folder=True) == tmp_path / "p" / "r"
+    with pytest.raises(ValueError, match="p is not writable"):  # a new one is made in p
+        io.check_out(tmp_path / "p" / "new", "--out", folder=True)
+    with pytest.raises(ValueError, match="p is not writable"):  # as a file's temporary is
+        io.check_out(tmp_path / "p" / "a.png", "--out")
 
 
 def test_an_output_folder_where_no_file_can_be_made_is_refused_before_the_work(capsys):
@@ -528,6 +546,20 @@ def test_a_resume_without_the_compiler_it_began_with_says_what_can_be_done(stopp
     one_line(err, "agent.update: native", "a run resumes only with the config it began with",
              "resume it where that compiler is")
     assert (stopped / "stories.csv").read_text() == rows
+
+
+def test_finished_runs_need_no_compiler_to_be_resumed_or_reported(finished, comparison,
+                                                                   capsys, monkeypatch):
+    from arm_reach.agents import native
+    monkeypatch.setattr(native, "_lib", None)
+    monkeypatch.setenv("ARM_REACH_CACHE", str(finished.parent / "cache"))
+    monkeypatch.setenv("CC", "/no/such/cc")
+    code, err = run_cli(capsys, "train", "--resume", finished, "-q")
+    assert code == 0 and "Error" not in err and "error" not in err, err
+    code, err = run_cli(capsys, "compare", "smoke", "--seeds", "2", "--conditions",
+                        "simplification", "--out", comparison, "-q")
+    assert code == 0, err
+    assert (comparison / "results.md").is_file()
 
 
 def test_a_resume_on_an_edited_model_is_refused_but_not_on_a_new_comment(tmp_path, capsys):

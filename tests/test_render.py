@@ -84,7 +84,11 @@ print(json.dumps(areas))
 
 
 @needs_egl
-def test_gymnasium_face_renders_rgb_array_frames_and_names_its_one_mode():
+def test_gymnasium_face_renders_rgb_array_frames_and_names_its_one_mode(tmp_path):
+    from arm_reach.resources import data_dir
+    xml = (data_dir("assets") / "arm_2dof.xml").read_text()
+    arm = tmp_path / "no_top.xml"
+    arm.write_text("\n".join(ln for ln in xml.splitlines() if 'camera name="top"' not in ln))
     res = run_py("""
 import json, gymnasium as gym, numpy as np
 import arm_reach.gym
@@ -100,13 +104,21 @@ try:  # gymnasium.make would wrap 'human' around 'rgb_array'; the class itself r
     refused = ""
 except ValueError as e:
     refused = str(e)
+try:  # an arm of the user's without the camera render() draws: refused when made
+    arm_reach.gym.ArmReachEnv(arm=ARM, render_mode="rgb_array")
+    no_top = ""
+except ValueError as e:
+    no_top = str(e)
 print(json.dumps({"shape": first.shape, "dtype": str(first.dtype),
                   "colours": int(len(np.unique(first.reshape(-1, 3), axis=0))),
-                  "moved": float(np.abs(first.astype(int) - later).mean()), "refused": refused}))
-""")
+                  "moved": float(np.abs(first.astype(int) - later).mean()), "refused": refused,
+                  "no_top": no_top}))
+""".replace("ARM", repr(str(arm))))
     assert res["shape"] == [480, 480, 3] and res["dtype"] == "uint8"
     assert res["colours"] > 10 and res["moved"] > 0  # a scene, and the arm moved in it
     assert res["refused"] == "render_mode: allowed are None and 'rgb_array', got 'human'"
+    assert res["no_top"] == ("render_mode='rgb_array' (it renders the camera 'top'): no camera "
+                             "'top' in the model; allowed are ['oblique']")
 
 
 @needs_egl

@@ -164,11 +164,17 @@ COMPILE_ADVICE = ("install a C++ compiler (g++, or name one in CXX), or set agen
                   "(the same update, run eagerly: a few times slower)")
 
 
-def check_compile() -> None:
-    """torch.compile builds the update with a C++ compiler: fail now if it finds none that
-    runs, rather than at the first update, seconds into the run."""
+TRITON_ADVICE = ("set agent.compile: false (the same update, run eagerly: a few times slower), "
+                 "or install the Triton of this torch")
+
+
+def check_compile(device: str = "cpu") -> None:
+    """torch.compile builds the update with a C++ compiler, and on a CUDA device with Triton:
+    fail now if it finds none that runs, rather than at the first update, seconds into the
+    run."""
     try:
         from torch._inductor.cpp_builder import get_cpp_compiler
+        from torch.utils._triton import has_triton
     except ImportError:  # another torch's layout: a failure would show at the first update
         return
     try:
@@ -176,6 +182,11 @@ def check_compile() -> None:
     except Exception:  # noqa: BLE001 (torch's InvalidCxxCompiler, or the probe failing)
         raise NativeBuildError("agent.compile: true, but torch.compile finds no C++ compiler "
                                f"that runs here; {COMPILE_ADVICE}") from None
+    if device.startswith("cuda") and not has_triton():
+        raise NativeBuildError(f"agent.compile: true on agent.device {device!r}, but "
+                               "torch.compile finds no Triton that runs on this GPU (not "
+                               "installed, or a GPU older than compute capability 7.0); "
+                               f"{TRITON_ADVICE}")
 
 
 def _cxx_failed(e: BaseException) -> BaseException | None:
@@ -187,7 +198,8 @@ def _cxx_failed(e: BaseException) -> BaseException | None:
         return None
     inner = getattr(e, "inner_exception", None) or e
     said = f"{type(inner).__name__}: {inner}"
-    return inner if any(k in said for k in ("CppCompileError", "InvalidCxxCompiler")) else None
+    return inner if any(k in said for k in ("CppCompileError", "InvalidCxxCompiler",
+                                            "GPUTooOldForTriton", "TritonMissing")) else None
 
 
 def check_update(config: AgentConfig) -> None:
@@ -197,7 +209,7 @@ def check_update(config: AgentConfig) -> None:
     if uses_native(config):
         native.library()
     elif config.compile:
-        check_compile()
+        check_compile(config.device)
 
 
 class DDPG:
@@ -292,8 +304,10 @@ class DDPG:
                 cxx = _cxx_failed(e)
                 if cxx is None:
                     raise
+                triton = "Triton" in f"{type(cxx).__name__}{cxx}"
+                advice = TRITON_ADVICE if triton else COMPILE_ADVICE
                 raise NativeBuildError(f"agent.compile: torch.compile could not build the "
-                                       f"update ({first_line(cxx)}); {COMPILE_ADVICE}") from None
+                                       f"update ({first_line(cxx)}); {advice}") from None
         return c_loss.cpu().numpy(), a_loss.cpu().numpy()
 
     # --- persistence ----------------------------------------------------------------------

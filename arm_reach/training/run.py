@@ -359,6 +359,8 @@ def train(config: Config, run_dir: Path, resume: bool = False,
     `stop()` is true at a story boundary, the run stops there, resumable."""
     if engine not in ENGINES:
         raise ValueError(f"engine: allowed are {list(ENGINES)}, got {engine!r}")
+    if resume and (Path(run_dir) / "agent.pt").exists() and _finished(Path(run_dir), config):
+        return Path(run_dir)  # nothing to build: a C compiler or memory it needs is not asked
     torch.set_num_threads(config.torch_threads)
     check_update(config.agent)
     check_memory(config)
@@ -402,6 +404,20 @@ def run_member(learner: Learner, run_dir: Path, resume: bool = False,
         return (yield from _stories(learner, run_dir, resume, on_episode, on_story, stop))
 
 
+def _finished(run_dir: Path, config: Config) -> bool:
+    """Whether the run to resume in `run_dir` has finished (its agent.pt loads); refuses a
+    config other than the run's."""
+    changed = differences(load_run_config(run_dir), config)
+    if changed:
+        raise ConfigError(f"{run_dir}/config.yaml differs from the config given to resume "
+                          f"({describe(changed)})")
+    if not (run_dir / "agent.pt").exists():
+        return False
+    load_agent(run_dir / "agent.pt")  # a damaged final agent is not a finished run
+    log.info("%s is finished; nothing to resume", run_dir)
+    return True
+
+
 def _check_new(run_dir: Path, config: Config) -> None:
     """Refuse to start a new run in `run_dir` unless it is a new or empty folder."""
     if run_dir.exists() and not run_dir.is_dir():
@@ -429,13 +445,7 @@ def _stories(learner: Learner, run_dir: Path, resume: bool,
     episodes, stories, start, wall0, final = [], [], 0, 0.0, {}
     ckpt = run_dir / "checkpoint.pt"
     if resume:
-        changed = differences(load_run_config(run_dir), config)
-        if changed:
-            raise ConfigError(f"{run_dir}/config.yaml differs from the config given to resume "
-                              f"({describe(changed)})")
-        if (run_dir / "agent.pt").exists():
-            load_agent(run_dir / "agent.pt")  # a damaged final agent is not a finished run
-            log.info("%s is finished; nothing to resume", run_dir)
+        if _finished(run_dir, config):
             return run_dir
         # (a fresh load, not the learner's model: the controller resizes its target site)
         model = model_digest(config.env.arm)  # kept in each checkpoint, checked here
