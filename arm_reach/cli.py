@@ -46,7 +46,8 @@ def cmd_train(args: argparse.Namespace) -> int:
     from arm_reach.config import load_config
     from arm_reach.errors import NativeBuildError, TrainingDiverged
     from arm_reach.io import check_out, drop_unbegun
-    from arm_reach.training.run import load_run_config, train
+    from arm_reach.training.run import train
+    from arm_reach.training.rundir import load_run_config
 
     if args.resume:
         if args.config or args.set or args.seed is not None or args.out is not None:

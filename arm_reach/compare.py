@@ -109,7 +109,7 @@ def check_existing(todo: list[Member], out: Path) -> None:
     otherwise report the old runs as the new, or set runs of two configs side by side."""
     from arm_reach.config import as_overrides, describe, member_differences
     from arm_reach.report import check_name, check_run, run_name
-    from arm_reach.training.run import load_run_config
+    from arm_reach.training.rundir import load_run_config
     if not todo or not out.is_dir():
         return
     for m in todo:  # what each member's run would find only once the members before it ran

@@ -1,5 +1,9 @@
 """Errors the command line turns into messages and exit codes (no heavy imports here)."""
 
+from __future__ import annotations
+
+import contextlib
+
 
 class RunExistsError(FileExistsError):
     """The run directory exists and is not empty, and no resume was asked for."""
@@ -24,6 +28,25 @@ class UnstableSimulationError(TrainingDiverged):
     def __init__(self, message: str, member: int | None = None):
         super().__init__(message)
         self.member = member
+
+
+UNSTABLE = ("the simulation went unstable; see env.arm's timestep and gains, and "
+            "agent.actor_lr and agent.critic_lr. MuJoCo warned")
+
+
+@contextlib.contextmanager
+def unstable_said(names: list[str] | None = None):
+    """dm_control's `PhysicsError` (the reference step, an evaluation) said as the batched
+    engine says it, an `UnstableSimulationError`; with `names`, prefixed with the member's."""
+    from dm_control.rl.control import PhysicsError
+    try:
+        yield
+    except PhysicsError as e:
+        raise UnstableSimulationError(f"{UNSTABLE}: {e}") from None
+    except UnstableSimulationError as e:
+        if names is None or e.member is None:
+            raise
+        raise UnstableSimulationError(f"{names[e.member]}: {e}", e.member) from None
 
 
 class RenderError(RuntimeError):

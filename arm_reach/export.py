@@ -82,7 +82,7 @@ def _is_agent(path: Path) -> bool:
 def export(comparison: Path, condition: str, out: Path, member: str | None = None) -> dict:
     """Write OUT (.pt), OUT.yaml and OUT.json for the chosen run; returns the JSON's content."""
     from arm_reach.agents import load_agent
-    from arm_reach.training.run import check_agent_of_run
+    from arm_reach.training.rundir import check_agent_of_run
     out = check_out(out, "--out", suffix=".pt")
     for beside in (out.with_suffix(".yaml"), out.with_suffix(".json")):
         check_out(beside, "--out")  # all three are checked before any is written

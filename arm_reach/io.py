@@ -209,6 +209,11 @@ def check_out(path: Path | str, flag: str, folder: bool = False,
     return path
 
 
+def json_safe(v):
+    """A value for JSON: a non-finite float (which JSON cannot hold) as null."""
+    return None if isinstance(v, float) and not math.isfinite(v) else v
+
+
 def _writable(folder: Path) -> bool:
     """Whether a file can be made in `folder`, tried (permissions alone say yes to root on
     /sys or /proc)."""

@@ -56,7 +56,7 @@ def check_run(d: Path, config=None) -> None:
     """A run folder's logs, checked as the report checks them (`_table`, `_check_rows`): one
     error naming the file if they are damaged, or fall short of a finished run's stories.
     `config` is the run's, if already read."""
-    from arm_reach.training.run import load_run_config
+    from arm_reach.training.rundir import load_run_config
     _check_rows(_load_run(Path(d)), config or load_run_config(d))
 
 
@@ -279,7 +279,7 @@ def check_runs(runs: dict):
     them side by side as one comparison; and runs whose rows do not add up (`_check_rows`).
     Returns the config they share (the first run's, seed and condition aside)."""
     from arm_reach.config import ConfigError, member_differences
-    from arm_reach.training.run import load_run_config
+    from arm_reach.training.rundir import load_run_config
     first = None
     for r in sorted((r for rs in runs.values() for r in rs), key=lambda r: r["dir"].name):
         config = load_run_config(r["dir"])  # a run folder without one is refused

@@ -70,8 +70,8 @@ def rollout_video(source: str, out: Path | None, targets: str = "8", episodes: i
                   frame_skip: int = 1) -> tuple[Path, dict]:
     """Noise-free rollouts at S_min from seeded start poses; returns the path and a summary."""
     from arm_reach.env import make_env, target_layout
+    from arm_reach.errors import unstable_said
     from arm_reach.training.evaluate import check_fits, open_agent
-    from arm_reach.training.run import unstable_said
     agent_path = resolve_agent(source)
     out = check_out(out or Path("videos") / f"{default_name(agent_path)}.mp4", "--out",
                     suffix=".mp4")
@@ -100,7 +100,7 @@ def curriculum_video(run_dir: Path, story: int, out: Path | None, size: int = 48
                      camera: str = "top", frame_skip: int = 4) -> tuple[Path, dict]:
     """The episodes recorded during training in story `story`, target growing and shrinking."""
     from arm_reach.env import load_physics
-    from arm_reach.training.run import load_run_config
+    from arm_reach.training.rundir import load_run_config
     run_dir = Path(run_dir)
     config = load_run_config(run_dir)
     path = recording_path(run_dir, story)

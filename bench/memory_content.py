@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from arm_reach.report import load_runs
-from arm_reach.training.run import load_run_config
+from arm_reach.training.rundir import load_run_config
 
 
 def story_ends(run: dict, capacity: int, s_min: float) -> list[tuple[int, int, int]]:

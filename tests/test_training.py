@@ -490,7 +490,7 @@ def test_the_shipped_agent_is_found_by_name(tmp_path, capsys):
 def test_a_run_written_before_agent_update_existed_resumes_in_torch(tmp_path):
     """Runs written before the key existed all ran the torch update; they still do, so that
     resuming one is exact (and a config that asks otherwise is refused)."""
-    from arm_reach.training.run import load_run_config
+    from arm_reach.training.rundir import load_run_config
     run = train(load_config("smoke", ["story.count=1", "agent.update=torch"]), tmp_path / "old")
     text = (run / "config.yaml").read_text()
     assert "update: torch" in text

@@ -26,11 +26,8 @@ from arm_reach.agents import DDPG
 from arm_reach.config import Config, ConfigError
 from arm_reach.env.raw import RawArms
 from arm_reach.env.task import reward
-from arm_reach.errors import UnstableSimulationError
+from arm_reach.errors import UNSTABLE, UnstableSimulationError
 from arm_reach.training.stories import Episode, Learner, Requests, relabel
-
-UNSTABLE = ("the simulation went unstable; see env.arm's timestep and gains, and "
-            "agent.actor_lr and agent.critic_lr. MuJoCo warned")
 
 
 def check_group(configs: list[Config]) -> None:

@@ -13,7 +13,8 @@ from arm_reach.agents import DDPG, load_agent
 from arm_reach.config import Config, ConfigError
 from arm_reach.env import check_target_size, load_physics, target_layout
 from arm_reach.env.physics import ArmPhysics
-from arm_reach.io import atomic_write_text, check_out
+from arm_reach.errors import unstable_said
+from arm_reach.io import atomic_write_text, check_out, json_safe
 from arm_reach.resources import data_dir, resolve_agent
 from arm_reach.training.evaluation import Evaluator
 
@@ -43,7 +44,7 @@ def default_out(agent_path: Path) -> Path:
 def open_agent(path: Path) -> tuple[DDPG, Config, ArmPhysics]:
     """An agent file and the physics of its config's arm: an arm that cannot be loaded (a
     model file moved since the run) is an error of the agent file."""
-    from arm_reach.training.run import check_agent_of_run
+    from arm_reach.training.rundir import check_agent_of_run
     agent, config = load_agent(path)
     check_agent_of_run(path, config)
     try:  # what only the arm can check: its layout, and S_min on its targets
@@ -76,9 +77,8 @@ def evaluate_agent(source: str | Path, out: str | Path | None = None,
     train, test = target_layout(physics, config.layout)
     evaluator = Evaluator(config, {"train": train, "test": test})
     check_fits(path, agent, evaluator.envs[0], config.env.arm)
-    from arm_reach.training.run import _json_safe, unstable_said
     with unstable_said():  # an arm's model edited since the run: one error, as train's
         result = evaluator.run(agent, on_done)
-    clean = {k: _json_safe(v) for k, v in result.items()}
+    clean = {k: json_safe(v) for k, v in result.items()}
     atomic_write_text(out, json.dumps({"agent": str(path), **clean}, indent=2) + "\n")
     return {**result, "table": _table(result), "path": out}

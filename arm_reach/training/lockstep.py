@@ -14,16 +14,11 @@ import torch
 
 from arm_reach.agents import DDPG
 from arm_reach.config import Config
+from arm_reach.errors import unstable_said
 from arm_reach.io import drop_unbegun
 from arm_reach.memory import MemoryBank
 from arm_reach.training.batched import check_group, drive_batched
-from arm_reach.training.run import (
-    build_learner,
-    check_memory,
-    run_member,
-    torch_seed,
-    unstable_said,
-)
+from arm_reach.training.run import build_learner, check_memory, run_member, torch_seed
 
 
 def build_lockstep(configs: list[Config]) -> tuple[DDPG, list]:

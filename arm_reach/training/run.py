@@ -18,7 +18,6 @@ progress lines, the figures, `recording.stories` and `arm-reach video --story`.
 
 from __future__ import annotations
 
-import contextlib
 import json
 import logging
 import math
@@ -44,31 +43,29 @@ from arm_reach.config import (
     describe,
     differences,
     dump_config,
-    from_dict,
-    read_yaml_file,
     to_dict,
 )
 from arm_reach.env import check_target_size, load_physics, make_env, model_digest, target_layout
-from arm_reach.errors import RunExistsError, UnstableSimulationError
+from arm_reach.errors import RunExistsError, unstable_said
 from arm_reach.io import (
     EPISODE_COLUMNS,
-    RUN_FILES,
     STORY_COLUMNS,
     atomic_torch_save,
     atomic_write_text,
     check_out,
     drop_stale_temporaries,
+    json_safe,
     load_torch,
     read_csv,
     run_lock,
-    runs_in,
     write_csv,
 )
 from arm_reach.memory import MemoryBank, ReplayMemory
 from arm_reach.resources import physical_memory
-from arm_reach.training.batched import UNSTABLE, drive_batched
+from arm_reach.training.batched import drive_batched
 from arm_reach.training.evaluation import Evaluator
 from arm_reach.training.recording import save_traces
+from arm_reach.training.rundir import load_run_config, run_config
 from arm_reach.training.stories import Learner, Requests, drive, run_story
 
 log = logging.getLogger(__name__)
@@ -208,16 +205,6 @@ def _kept(run_dir: Path, state: dict) -> tuple[list[dict], list[dict]]:
     return episodes, stories
 
 
-def _run_config(data: dict) -> Config:
-    """A run's config as written by any version of train (config.yaml, or the copy inside its
-    agent files)."""
-    agent = data.get("agent")
-    if isinstance(agent, dict) and "update" not in agent:
-        # written before agent.update existed, when every update ran in torch: it still does
-        data = {**data, "agent": {**agent, "update": "torch"}}
-    return from_dict(data)
-
-
 def _check_trained_with(run_dir: Path, state: dict, config: Config) -> None:
     """Refuse to resume with a config other than the one the run was trained with up to its
     checkpoint: config.yaml edited since. That config is in the checkpoint, or (written before
@@ -233,7 +220,7 @@ def _check_trained_with(run_dir: Path, state: dict, config: Config) -> None:
         if not (isinstance(data, dict) and isinstance(data.get("config"), dict)):
             raise ValueError(f"{where}: a damaged arm-reach agent (no config)")
     try:
-        trained = _run_config(data["config"])
+        trained = run_config(data["config"])
     except ConfigError as e:
         raise ConfigError(f"{where}: the config it holds: {e}") from None
     changed = {k: v for k, v in differences(trained, config).items() if k != "story.count"}
@@ -259,56 +246,6 @@ def _check_model(ckpt: Path, then: object, now: dict, config: Config) -> None:
                           f"trained on up to {ckpt} (its compiled model differs: digest "
                           f"{then['digest']} there, {now['digest']} here); resuming would mix "
                           "two physics: put the MJCF file back as it was, or train anew")
-
-
-def _not_a_run(d: Path) -> str:
-    """Why `d` is not a run directory, for the error that says so."""
-    if not d.exists():
-        return "no such folder; give a run directory (the --out of `arm-reach train`)"
-    if not d.is_dir():
-        return ("a file, not a run directory; give the folder that holds it"
-                if d.name in RUN_FILES else "a file, not a run directory")
-    members = runs_in(d)
-    if members:
-        return (f"a folder of runs (a comparison's?), not a run directory (no config.yaml); "
-                f"give one of its runs, e.g. {members[0]}")
-    return "not a run directory (no config.yaml)"
-
-
-# keys that say how a run was computed, not what it learned (an agent written before
-# agent.update existed holds none)
-HOW_RUN = {"agent.update", "agent.compile", "agent.device", "torch_threads"}
-
-
-def check_agent_of_run(agent_file: Path, agent_config: Config) -> None:
-    """An agent file in a run directory (RUN/agent.pt, RUN/checkpoints/story_K.pt) holds the
-    config of that run, or it is one error: an agent copied in from another run, or another
-    arm, is not that run's."""
-    agent_file = Path(agent_file)
-    run_dir = agent_file.parent.parent if agent_file.parent.name == "checkpoints" else (
-        agent_file.parent if agent_file.name == "agent.pt" else None)
-    if run_dir is None or not (run_dir / "config.yaml").is_file() or not any(
-            (run_dir / f).is_file() for f in ("stories.csv", "checkpoint.pt")):
-        return  # not a run's folder: an agent kept beside a config of the user's
-    changed = {k: v for k, v in differences(agent_config, load_run_config(run_dir)).items()
-               if k not in HOW_RUN | {"story.count"}}  # (a count a resume may extend)
-    if changed:
-        raise ValueError(f"{agent_file}: not the agent of the run in {run_dir}: its config "
-                         f"differs from the run's config.yaml ({describe(changed)}; 'there' is "
-                         "the agent file)")
-
-
-def load_run_config(run_dir: Path) -> Config:
-    path = Path(run_dir) / "config.yaml"
-    if not path.is_file():
-        raise FileNotFoundError(f"{run_dir}: {_not_a_run(Path(run_dir))}")
-    data = read_yaml_file(path, "; the run's config is damaged")
-    if not isinstance(data, dict):
-        raise ConfigError(f"{path}: the top level must be a mapping; the run's config is damaged")
-    try:
-        return _run_config(data)
-    except ConfigError as e:
-        raise ConfigError(f"{path}: {e}") from None
 
 
 PROGRESS_EVERY_S = 10.0  # how often progress.json is written within a story
@@ -342,10 +279,6 @@ class Progress:
             self.story_steps = self.story_episodes = 0
 
 
-def _json_safe(v):
-    return None if isinstance(v, float) and not np.isfinite(v) else v
-
-
 ENGINES = ("batched", "reference")
 
 
@@ -370,21 +303,6 @@ def train(config: Config, run_dir: Path, resume: bool = False,
         if engine == "reference":
             return drive(run, learner)
         return drive_batched([run], [learner], learner.agent.agent)[0]
-
-
-@contextlib.contextmanager
-def unstable_said(names: list[str] | None = None):
-    """dm_control's `PhysicsError` (the reference step, an evaluation) said as the batched
-    engine says it, an `UnstableSimulationError`; with `names`, prefixed with the member's."""
-    from dm_control.rl.control import PhysicsError
-    try:
-        yield
-    except PhysicsError as e:
-        raise UnstableSimulationError(f"{UNSTABLE}: {e}") from None
-    except UnstableSimulationError as e:
-        if names is None or e.member is None:
-            raise
-        raise UnstableSimulationError(f"{names[e.member]}: {e}", e.member) from None
 
 
 def run_member(learner: Learner, run_dir: Path, resume: bool = False,
@@ -527,7 +445,7 @@ def _stories(learner: Learner, run_dir: Path, resume: bool,
         write_csv(run_dir / "episodes.csv", list(EPISODE_COLUMNS), episodes)
         write_csv(run_dir / "stories.csv", list(STORY_COLUMNS), stories)
         save_agent(run_dir / "checkpoints" / f"story_{number:04d}.pt", learner.agent, config,
-                   {"story": number, **{k: _json_safe(v) for k, v in ev.items()}})
+                   {"story": number, **{k: json_safe(v) for k, v in ev.items()}})
         atomic_torch_save(ckpt, {**_state(learner, story + 1, time.perf_counter() - t_run),
                                  "final_eval": final, "config": to_dict(config),
                                  "model": model})
@@ -538,7 +456,7 @@ def _stories(learner: Learner, run_dir: Path, resume: bool,
     metrics = {"stories": len(order), "cum_steps": learner.cum_steps,
                "solved": sum(int(r["solved"]) for r in stories),
                "wall_s": round(time.perf_counter() - t_run, 3),
-               **{k: _json_safe(v) for k, v in final.items() if not k.endswith("per_target")}}
+               **{k: json_safe(v) for k, v in final.items() if not k.endswith("per_target")}}
     atomic_write_text(run_dir / "metrics.json", json.dumps(metrics, indent=2) + "\n")
     save_agent(run_dir / "agent.pt", learner.agent, config, metrics)
     return run_dir

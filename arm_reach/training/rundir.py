@@ -1,0 +1,70 @@
+"""Reading a run directory: its config, what it is if it is not one, and whether an agent
+file in it is its own. Light: only the config and the file helpers (the report reads runs
+without torch or MuJoCo)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from arm_reach.config import Config, ConfigError, describe, differences, from_dict, read_yaml_file
+from arm_reach.io import RUN_FILES, runs_in
+
+
+def run_config(data: dict) -> Config:
+    """A run's config as written by any version of train (config.yaml, or the copy inside its
+    agent files)."""
+    agent = data.get("agent")
+    if isinstance(agent, dict) and "update" not in agent:
+        # written before agent.update existed, when every update ran in torch: it still does
+        data = {**data, "agent": {**agent, "update": "torch"}}
+    return from_dict(data)
+
+
+def _not_a_run(d: Path) -> str:
+    """Why `d` is not a run directory, for the error that says so."""
+    if not d.exists():
+        return "no such folder; give a run directory (the --out of `arm-reach train`)"
+    if not d.is_dir():
+        return ("a file, not a run directory; give the folder that holds it"
+                if d.name in RUN_FILES else "a file, not a run directory")
+    members = runs_in(d)
+    if members:
+        return (f"a folder of runs (a comparison's?), not a run directory (no config.yaml); "
+                f"give one of its runs, e.g. {members[0]}")
+    return "not a run directory (no config.yaml)"
+
+
+# keys that say how a run was computed, not what it learned (an agent written before
+# agent.update existed holds none)
+HOW_RUN = {"agent.update", "agent.compile", "agent.device", "torch_threads"}
+
+
+def check_agent_of_run(agent_file: Path, agent_config: Config) -> None:
+    """An agent file in a run directory (RUN/agent.pt, RUN/checkpoints/story_K.pt) holds the
+    config of that run, or it is one error: an agent copied in from another run, or another
+    arm, is not that run's."""
+    agent_file = Path(agent_file)
+    run_dir = agent_file.parent.parent if agent_file.parent.name == "checkpoints" else (
+        agent_file.parent if agent_file.name == "agent.pt" else None)
+    if run_dir is None or not (run_dir / "config.yaml").is_file() or not any(
+            (run_dir / f).is_file() for f in ("stories.csv", "checkpoint.pt")):
+        return  # not a run's folder: an agent kept beside a config of the user's
+    changed = {k: v for k, v in differences(agent_config, load_run_config(run_dir)).items()
+               if k not in HOW_RUN | {"story.count"}}  # (a count a resume may extend)
+    if changed:
+        raise ValueError(f"{agent_file}: not the agent of the run in {run_dir}: its config "
+                         f"differs from the run's config.yaml ({describe(changed)}; 'there' is "
+                         "the agent file)")
+
+
+def load_run_config(run_dir: Path) -> Config:
+    path = Path(run_dir) / "config.yaml"
+    if not path.is_file():
+        raise FileNotFoundError(f"{run_dir}: {_not_a_run(Path(run_dir))}")
+    data = read_yaml_file(path, "; the run's config is damaged")
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: the top level must be a mapping; the run's config is damaged")
+    try:
+        return run_config(data)
+    except ConfigError as e:
+        raise ConfigError(f"{path}: {e}") from None
