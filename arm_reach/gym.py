@@ -127,8 +127,7 @@ class ArmReachEnv(gymnasium.Env):
         self._size = cfg.curriculum.s_min if size is None else size
         check_target_size(physics, self._targets, self._size,
                           "curriculum.s_min" if size is None else "target_size")
-        n_obs = self._env.observation_spec()["observation"].shape[0]
-        n_act = self._env.action_spec().shape[0]
+        n_obs, n_act = self._env.dims
         # sines and cosines lie in [-1, 1]; distance / reach (and size / reach) in [0, inf)
         low, high = -np.ones(n_obs, np.float32), np.ones(n_obs, np.float32)
         tail = 2 if env_cfg.observe_size else 1

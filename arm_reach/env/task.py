@@ -157,6 +157,11 @@ class ReachEnvironment(control.Environment):
     """`control.Environment` whose time limit never hides a reach: a success on the last
     step is still terminal (discount 0); a plain time-limit end keeps discount 1."""
 
+    @property
+    def dims(self) -> tuple[int, int]:
+        """(observation size, action size): the shapes of the networks that drive it."""
+        return self.observation_spec()["observation"].shape[0], self.action_spec().shape[0]
+
     def step(self, action) -> dm_env.TimeStep:
         ts = super().step(action)
         if ts.last() and ts.discount == 1.0 and self.physics.reached():

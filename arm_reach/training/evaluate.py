@@ -60,7 +60,7 @@ def open_agent(path: Path) -> tuple[DDPG, Config, ArmPhysics]:
 def check_fits(path: Path, agent: DDPG, env, arm: str) -> None:
     """Refuse an agent whose networks do not fit the environment it is to drive (a file of
     one arm with the config of another)."""
-    want = (env.observation_spec()["observation"].shape[0], env.action_spec().shape[0])
+    want = env.dims
     if (agent.obs_dim, agent.action_dim) != want:
         raise ValueError(f"{path}: its networks take {agent.obs_dim} observations and give "
                          f"{agent.action_dim} actions, but its config's arm {arm!r} has "

@@ -13,7 +13,9 @@ from pathlib import Path
 import torch
 
 from arm_reach.agents import DDPG
+from arm_reach.agents.ddpg import check_device
 from arm_reach.config import Config
+from arm_reach.env import make_env
 from arm_reach.errors import unstable_said
 from arm_reach.io import drop_unbegun
 from arm_reach.memory import MemoryBank
@@ -26,8 +28,8 @@ def build_lockstep(configs: list[Config]) -> tuple[DDPG, list]:
     env.* and memory.*), and one learner per config driving its member."""
     check_group(configs)
     check_memory(configs[0], len(configs))
-    probe = build_learner(configs[0])
-    obs_dim, n_act = probe.agent.obs_dim, probe.agent.action_dim
+    check_device(configs[0].agent)
+    obs_dim, n_act = make_env(configs[0].env.arm, seed=0, config=configs[0].env).dims
     agent = DDPG(obs_dim, n_act, configs[0].agent, seed=[torch_seed(c) for c in configs])
     banks = [MemoryBank(len(configs), configs[0].memory.capacity, obs_dim, n_act)
              for _ in range(2)]

@@ -90,8 +90,7 @@ def build_learner(config: Config, agent: MemberView | None = None,
     check_device(config.agent)
     seeds = _seeds(config.seed)
     env = make_env(config.env.arm, seed=seeds["env"], config=config.env)
-    obs_dim = env.observation_spec()["observation"].shape[0]
-    n_act = env.action_spec().shape[0]
+    obs_dim, n_act = env.dims
     if agent is None:
         agent = DDPG(obs_dim, n_act, config.agent, seed=seeds["torch"]).member(0)
     elif (agent.obs_dim, agent.action_dim) != (obs_dim, n_act):
@@ -116,7 +115,7 @@ def check_memory(config: Config, members: int = 1, replay: bool = True) -> None:
     (`agent.hidden`), with `replay` the two replay memories (`memory.capacity`), and the
     evaluation's environments, one per evaluated target (`layout`)."""
     env = make_env(config.env.arm, seed=0, config=config.env)
-    obs_dim, action_dim = env.observation_spec()["observation"].shape[0], env.action_spec().shape[0]
+    obs_dim, action_dim = env.dims
     check_fits_memory(obs_dim, action_dim, config.agent, members)
     total, ev = physical_memory(), config.evaluation
     cap = config.memory.capacity
