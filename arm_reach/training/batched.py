@@ -66,15 +66,11 @@ def drive_batched(runs: list[Requests], learners: list[Learner], agent: DDPG,
     idx = np.zeros((m, batch_size), np.int64)
 
     def start(i: int, ep: Episode) -> None:
-        env = learners[i].env
-        env.task.target_size = ep.size
-        obs[i] = env.reset().observation["observation"]
+        obs[i] = learners[i].start(ep)
         group.start(i, obs[i])
         size[i], sigma[i], to_main[i], traces[i] = ep.size, ep.sigma, ep.to_main, ep.trace
         steps[i] = 0
         running[i] = True
-        if ep.trace is not None:
-            ep.trace.qpos.append(arms[i].qpos.copy())
 
     def send(i: int, reply) -> None:
         try:
@@ -93,7 +89,7 @@ def drive_batched(runs: list[Requests], learners: list[Learner], agent: DDPG,
             rows = np.flatnonzero(running)
             actions = agent.act(obs[:, None, :])[:, 0]
             for i in rows:
-                noise[i] = learners[i].noise_rng.uniform(-sigma[i], sigma[i], n_act)
+                noise[i] = learners[i].noise(sigma[i])
             a = np.clip(actions[rows] + noise[rows], -1, 1)
             next_obs, dist = group.step(rows, a)
             reached = dist <= size[rows]

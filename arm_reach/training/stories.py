@@ -73,6 +73,19 @@ class Learner:
         frac = min(done / a.sigma_episodes, 1.0)
         return a.sigma_start + frac * (a.sigma_end - a.sigma_start)
 
+    def start(self, episode: Episode) -> np.ndarray:
+        """The environment reset for `episode` (its target size), the start pose put in its
+        trace: the first observation. Both engines start an episode this way."""
+        self.env.task.target_size = episode.size
+        obs = self.env.reset().observation["observation"]
+        if episode.trace is not None:
+            episode.trace.qpos.append(self.env.physics.data.qpos.copy())
+        return obs
+
+    def noise(self, sigma: float) -> np.ndarray:
+        """One step's exploration noise, uniform in [-sigma, sigma] per joint (SPEC section 7)."""
+        return self.noise_rng.uniform(-sigma, sigma, self.agent.action_dim)
+
 
 def relabel(batch: Batch, size, config: EnvConfig) -> Batch:
     """`batch` with reward and terminal recomputed for target radius `size` (a number, or one
@@ -88,15 +101,11 @@ def run_episode(learner: Learner, episode: Episode) -> Steps:
     (success, steps)."""
     env, cfg, mem = learner.env, learner.config.agent, learner.config.memory
     size, sigma, trace = episode.size, episode.sigma, episode.trace
-    env.task.target_size = size
-    obs = env.reset().observation["observation"]
-    if trace is not None:
-        trace.qpos.append(env.physics.data.qpos.copy())
-    n_act = learner.agent.action_dim
+    obs = learner.start(episode)
     steps, success = 0, False
     while True:
         action = yield Act(obs)
-        action = np.clip(action + learner.noise_rng.uniform(-sigma, sigma, n_act), -1, 1)
+        action = np.clip(action + learner.noise(sigma), -1, 1)
         ts = env.step(action)
         next_obs = ts.observation["observation"]
         terminal = ts.discount == 0.0  # a reach; a time-limit end keeps discount 1
