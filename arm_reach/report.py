@@ -69,9 +69,8 @@ def check_name(d: Path, config) -> None:
     """Refuse a member folder whose name (CONDITION_seedN, all that the report and compare
     read it by) says another condition or seed than its config: a folder copied or renamed
     by hand would count as another member."""
-    m = _NAME.match(d.name)
     c, seed = config.curriculum.condition, config.seed
-    if m and (m["condition"], int(m["seed"])) != (c, seed):
+    if _NAME.match(d.name) and d.name != f"{c}_seed{seed}":  # (baseline_seed07 is not 7's)
         from arm_reach.config import ConfigError
         raise ConfigError(f"{d}: its config.yaml is of condition {c!r} and seed {seed}, not "
                           f"what the folder's name says; rename it {c}_seed{seed}, or move it "
@@ -91,7 +90,7 @@ def load_runs(out: Path) -> dict[str, list[dict]]:
         run = _load_run(d) if (d / "stories.csv").is_file() or after else None
         if run and (run["stories"] or run["done"]):  # (a finished run with none: below)
             runs[m["condition"]].append({"seed": int(m["seed"]), **run})
-        elif run:
+        elif after:
             raise ValueError(f"{d}/stories.csv: no story, but {after} is written only after "
                              "one; the run folder is damaged: move it out, or rerun it")
     if not runs:

@@ -100,11 +100,12 @@ def case(tmp_path):
         (run / "episodes.csv").write_text(episodes)
         (run / "config.yaml").write_text(dump_config(load_config("smoke", over)))
     # a member folder copied by hand under another seed's name
-    copied = src / "copied" / "simplification_seed1"
-    copied.mkdir(parents=True)
-    (copied / "stories.csv").write_text(header + row)
-    (copied / "episodes.csv").write_text(episodes)
-    (copied / "config.yaml").write_text(dump_config(load_config("smoke")))  # seed 0
+    for copied in (src / "copied" / "simplification_seed1", src / "padded" /
+                   "simplification_seed00"):
+        copied.mkdir(parents=True)
+        (copied / "stories.csv").write_text(header + row)
+        (copied / "episodes.csv").write_text(episodes)
+        (copied / "config.yaml").write_text(dump_config(load_config("smoke")))  # seed 0
     # members whose stories.csv was lost after a story (checkpoint.pt is written after it)
     for name, stories in (("no_stories", None), ("no_story_rows", header)):
         run = src / name / "baseline_seed0"
@@ -287,6 +288,8 @@ CASES = [  # (argv, exit code, what the message must name)
      "simplification_seed0"),
     (["compare", "smoke", "--seeds", "2", "--out", "{in}/copied"], 2,
      "rename it simplification_seed0, or move it out"),
+    (["report", "{in}/padded"], 2, "simplification_seed00: its config.yaml is of condition "
+     "'simplification' and seed 0"),
     (["report", "{in}/no_stories"], 2, "baseline_seed0/stories.csv: missing, so the run folder "
      "is damaged"),
     (["report", "{in}/no_story_rows"], 2, "baseline_seed0/stories.csv: no story, but "
@@ -741,7 +744,7 @@ def test_torch_compile_without_triton_for_a_gpu_is_one_error_naming_the_way_out(
 
     from arm_reach.agents import ddpg
     from arm_reach.errors import NativeBuildError
-    monkeypatch.setattr(torch.utils._triton, "has_triton", lambda: False)
+    monkeypatch.setattr(torch.utils._triton, "has_triton_package", lambda: False)
     with pytest.raises(NativeBuildError, match="agent.compile: true on agent.device 'cuda', "
                        "but torch.compile finds no Triton .* set agent.compile: false"):
         ddpg.check_compile("cuda")

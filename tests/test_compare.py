@@ -179,7 +179,6 @@ def _can_make_netns() -> bool:
     return os.geteuid() == 0 and shutil.which("ip") is not None
 
 
-@pytest.mark.skipif(not _can_make_netns(), reason="needs root and iproute2 (CI runs as root)")
 def test_ray_backend_on_a_python_without_safe_untar_is_refused(monkeypatch):
     import importlib.util
     import tarfile
@@ -191,6 +190,7 @@ def test_ray_backend_on_a_python_without_safe_untar_is_refused(monkeypatch):
         distributed.check_ray()
 
 
+@pytest.mark.skipif(not _can_make_netns(), reason="needs root and iproute2 (CI runs as root)")
 def test_compare_through_a_real_ray_cluster(tmp_path):
     """A real Ray head in a network namespace whose only address is 127.0.0.1."""
     pytest.importorskip("ray")

@@ -174,7 +174,7 @@ def check_compile(device: str = "cpu") -> None:
     run."""
     try:
         from torch._inductor.cpp_builder import get_cpp_compiler
-        from torch.utils._triton import has_triton
+        from torch.utils._triton import has_triton_package
     except ImportError:  # another torch's layout: a failure would show at the first update
         return
     try:
@@ -182,7 +182,8 @@ def check_compile(device: str = "cpu") -> None:
     except Exception:  # noqa: BLE001 (torch's InvalidCxxCompiler, or the probe failing)
         raise NativeBuildError("agent.compile: true, but torch.compile finds no C++ compiler "
                                f"that runs here; {COMPILE_ADVICE}") from None
-    if device.startswith("cuda") and not has_triton():
+    if device.startswith("cuda") and not (  # Triton runs from compute capability 7.0 on
+            has_triton_package() and torch.cuda.get_device_capability(device) >= (7, 0)):
         raise NativeBuildError(f"agent.compile: true on agent.device {device!r}, but "
                                "torch.compile finds no Triton that runs on this GPU (not "
                                "installed, or a GPU older than compute capability 7.0); "
@@ -190,8 +191,9 @@ def check_compile(device: str = "cpu") -> None:
 
 
 def _cxx_failed(e: BaseException) -> BaseException | None:
-    """The C++ compiler's error if `e` is torch.compile failing to build the update with it
-    (at the first update); None for any other error, a compiled one's own bugs included.
+    """The C++ compiler's (or, on a GPU, Triton's) error if `e` is torch.compile failing to
+    build the update with it (at the first update); None for any other error, a compiled
+    one's own bugs included.
     torch._dynamo is looked up, not imported: only a compiled update has loaded it."""
     exc = sys.modules.get("torch._dynamo.exc")
     if exc is None or not isinstance(e, exc.BackendCompilerFailed):
