@@ -103,6 +103,11 @@ def load_runs(out: Path) -> dict[str, list[dict]]:
     return dict(runs)
 
 
+def _resampled_means(v: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """The means of RESAMPLES resamples (with replacement) of `v`."""
+    return v[rng.integers(0, len(v), (RESAMPLES, len(v)))].mean(1)
+
+
 def bootstrap_ci(values: np.ndarray, rng: np.random.Generator) -> tuple[float, float]:
     """95 % percentile interval of the mean over RESAMPLES resamples of `values` (NaNs
     dropped)."""
@@ -112,7 +117,7 @@ def bootstrap_ci(values: np.ndarray, rng: np.random.Generator) -> tuple[float, f
         return math.nan, math.nan
     if len(v) == 1:
         return float(v[0]), float(v[0])
-    s = v[rng.integers(0, len(v), (RESAMPLES, len(v)))].mean(1)
+    s = _resampled_means(v, rng)
     return float(np.percentile(s, 2.5)), float(np.percentile(s, 97.5))
 
 
@@ -120,9 +125,7 @@ def ratio_ci(a: np.ndarray, b: np.ndarray, rng: np.random.Generator
              ) -> tuple[float, float, float]:
     """mean(a) / mean(b) with a 95 % interval, resampling each group independently."""
     a, b = np.asarray(a, float), np.asarray(b, float)
-    ra = a[rng.integers(0, len(a), (RESAMPLES, len(a)))].mean(1)
-    rb = b[rng.integers(0, len(b), (RESAMPLES, len(b)))].mean(1)
-    r = ra / rb
+    r = _resampled_means(a, rng) / _resampled_means(b, rng)  # (a's drawn first, then b's)
     return float(a.mean() / b.mean()), float(np.percentile(r, 2.5)), float(np.percentile(r, 97.5))
 
 
