@@ -42,7 +42,7 @@ def _story_line(r: dict) -> str:
 def cmd_train(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from arm_reach.config import load_config
+    from arm_reach.config import MachineLacks, load_config
     from arm_reach.errors import NativeBuildError, TrainingDiverged
     from arm_reach.io import check_out, drop_unbegun
     from arm_reach.training.run import train
@@ -105,10 +105,10 @@ def cmd_train(args: argparse.Namespace) -> int:
               on_story=on_story)
     except Exception as e:
         ours = isinstance(e, (TrainingDiverged, NativeBuildError))  # made with one message
-        if isinstance(e, NativeBuildError) and args.resume:
-            raise NativeBuildError(f"{e}; but a run resumes only with the config it began with "
-                                   f"({run_dir / 'config.yaml'}): resume it where that compiler "
-                                   "is, or train anew with the change") from None
+        if isinstance(e, (NativeBuildError, MachineLacks)) and args.resume:
+            raise type(e)(f"{e}; but a run resumes only with the config it began with "
+                          f"({run_dir / 'config.yaml'}): resume it on a machine that has what "
+                          "it asks for, or train anew with the change") from None
         if (run_dir / "checkpoint.pt").is_file():
             if isinstance(e, TrainingDiverged):
                 raise type(e)(f"{e}; the finished stories are kept in {run_dir}, but a resume "
@@ -163,7 +163,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         bars[0].refresh()
 
     try:
-        result = evaluate_agent(args.agent, out=args.out, on_done=on_done)
+        result = evaluate_agent(args.agent, out=args.out, on_done=on_done, arm=args.arm)
     finally:
         for b in bars:
             b.close()
@@ -173,13 +173,22 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 
 def cmd_video(args: argparse.Namespace) -> int:
-    from arm_reach.render import check_episodes, check_frame_skip, check_size, probe_gl
+    from arm_reach.render import (
+        check_episodes,
+        check_ffmpeg,
+        check_frame_skip,
+        check_size,
+        probe_gl,
+    )
     if args.episodes is not None:
         check_episodes(args.episodes)
     if args.frame_skip is not None:
         check_frame_skip(args.frame_skip)
     if args.story is not None and not args.curriculum:
         raise ValueError("--story: only with --curriculum (it picks the recorded story)")
+    if args.curriculum and args.arm is not None:
+        raise ValueError("--arm: not with --curriculum (it renders a run's recorded episodes "
+                         "on the run's own env.arm)")
     if args.curriculum and args.story is None:
         raise ValueError("--curriculum needs --story K")
     if args.story is not None and args.story < 1:
@@ -204,6 +213,7 @@ def cmd_video(args: argparse.Namespace) -> int:
     else:
         from arm_reach.resources import resolve_agent
         resolve_agent(args.source)  # a missing agent is said before OpenGL is asked for
+    check_ffmpeg()  # none that runs would be found only after the rollouts
     probe_gl()  # before MuJoCo loads: a broken OpenGL gives one clear message
     from arm_reach.video import curriculum_video, rollout_video
     if args.curriculum:
@@ -212,7 +222,7 @@ def cmd_video(args: argparse.Namespace) -> int:
     else:
         path, info = rollout_video(args.source, args.out, targets=args.targets or "8",
                                    episodes=args.episodes or 1, size=args.size, camera=args.camera,
-                                   frame_skip=args.frame_skip or 1)
+                                   frame_skip=args.frame_skip or 1, arm=args.arm)
     print(f"{path}: {info['episodes']} episodes, {info['reached']} reached, "
           f"{info['frames']} frames")
     return 0
@@ -303,18 +313,10 @@ def cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
-def _comparison_dir(path: str) -> Path:
-    out = Path(path)
-    if not out.is_dir():
-        raise FileNotFoundError(f"{out}: {'a file' if out.exists() else 'no such folder'}; give "
-                                "a comparison folder (the --out of `arm-reach compare`)")
-    return out
-
-
 def cmd_report(args: argparse.Namespace) -> int:
     from arm_reach.io import check_out, is_run_dir
-    from arm_reach.report import report
-    out = check_out(_comparison_dir(args.comparison), "OUT_DIR", folder=True)  # results.md
+    from arm_reach.report import comparison_dir, report
+    out = check_out(comparison_dir(args.comparison), "OUT_DIR", folder=True)  # results.md
     if args.figures is not None:
         check_out(args.figures, "--figures", folder=True)
         if is_run_dir(Path(args.figures)):
@@ -326,8 +328,9 @@ def cmd_report(args: argparse.Namespace) -> int:
 
 def cmd_export(args: argparse.Namespace) -> int:
     from arm_reach.export import export
+    from arm_reach.report import comparison_dir
     agent = Path(args.out)
-    info = export(_comparison_dir(args.comparison), args.condition, agent, args.member)
+    info = export(comparison_dir(args.comparison), args.condition, agent, args.member)
     print(f"{info['member']}: {info['chosen']}")
     print("final test success: " + ", ".join(f"{k} {'-' if v is None else f'{v:.2f}'}"
                                               for k, v in info["final_test_success"].items()))
@@ -380,6 +383,9 @@ def build_parser() -> argparse.ArgumentParser:
                        "agent's name, noise-free at the minimum target size.")
     e.add_argument("agent", metavar="RUN_DIR_OR_AGENT")
     e.add_argument("--out", help="JSON file to write (default: beside the agent)")
+    e.add_argument("--arm", metavar="MJCF", help="the MJCF file the agent was trained on, "
+                   "moved since (it must compile to the same model; default: the agent's "
+                   "env.arm)")
     e.set_defaults(func=cmd_evaluate)
 
     c = sub.add_parser("compare", help="both conditions over several seeds, then the report",
@@ -452,6 +458,9 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--size", type=int, default=480,
                    help="frame size in pixels, a multiple of 16, at most 4096")
     v.add_argument("--camera", default="top", help="camera name in the MJCF (default top)")
+    v.add_argument("--arm", metavar="MJCF", help="the MJCF file the agent was trained on, "
+                   "moved since (it must compile to the same model; default: the agent's "
+                   "env.arm)")
     v.add_argument("--curriculum", action="store_true", help="render recorded training episodes")
     v.add_argument("--story", type=int, help="with --curriculum: the story (numbered from 1)")
     v.add_argument("--frame-skip", type=int, help="control steps per frame, 1..100 (default 1; "
@@ -481,7 +490,7 @@ _BAD_PATH = {errno.EACCES, errno.EPERM, errno.EISDIR, errno.ENOTDIR, errno.EROFS
 
 # positional or path arguments that an empty string would silently turn into a default
 _PATHS = {"config": "CONFIG", "resume": "--resume", "agent": "RUN_DIR_OR_AGENT",
-          "source": "RUN_DIR_OR_AGENT", "comparison": "OUT_DIR"}
+          "source": "RUN_DIR_OR_AGENT", "comparison": "OUT_DIR", "arm": "--arm"}
 
 
 # a dotted config key in a message ("agent.hidden"): the message names its cause already

@@ -304,6 +304,32 @@ def _stop(processes) -> None:
             proc.join(timeout=5)
 
 
+def _check_machine(left: list[Member], out: Path, workers: int, backend: str,
+                   lockstep: bool) -> None:
+    """Refuse, before anything is written, what the runs `left` cannot do here: a C build that
+    cannot be made, a CUDA device or memory this machine lacks, an arm that cannot be loaded,
+    a target too large."""
+    from arm_reach.agents.ddpg import check_update
+    from arm_reach.config import MachineLacks
+    from arm_reach.errors import NativeBuildError
+    from arm_reach.training.run import check_memory, check_sizes
+    try:
+        if backend == "local":
+            check_update(left[0].config.agent)
+        # the runs this machine holds at once (Ray's replay memories are its nodes' to hold)
+        at_once = 1 if backend == "ray" else len(left) if lockstep else min(workers, len(left))
+        for m in left:
+            check_memory(m.config, at_once, replay=backend != "ray")
+            check_sizes(m.config)
+    except (NativeBuildError, MachineLacks) as e:
+        begun = [m.name for m in left if m.status(out) == "resume"]
+        if not begun:
+            raise
+        raise type(e)(f"{e}; but the runs begun in {out} ({len(begun)}, such as {begun[0]}) "
+                      "resume only with the config they began with: run this command on a "
+                      "machine that has what it asks for, or give a new --out") from None
+
+
 def compare(todo: list[Member], out: Path, workers: int = 2, backend: str = "local",
             address: str | None = None,
             on_progress: Callable[[int, int], None] | None = None,
@@ -327,15 +353,7 @@ def compare(todo: list[Member], out: Path, workers: int = 2, backend: str = "loc
     check_existing(todo, out)
     left = [m for m in todo if m.status(out) != "done"]
     if left:
-        from arm_reach.training.run import check_memory, check_sizes
-        if backend == "local":  # a C build that cannot be made fails here
-            from arm_reach.agents.ddpg import check_update
-            check_update(left[0].config.agent)
-        # the runs this machine holds at once (Ray's replay memories are its nodes' to hold)
-        at_once = 1 if backend == "ray" else len(left) if lockstep else min(workers, len(left))
-        for m in left:  # an arm that cannot be loaded, a target too large, or runs that the
-            check_memory(m.config, at_once, replay=backend != "ray")  # memory can't hold
-            check_sizes(m.config)
+        _check_machine(left, out, workers, backend, lockstep)
         layers = len(todo[0].config.agent.hidden)  # a lockstep group shares agent.*
         if lockstep and layers > 1:
             log.warning("--lockstep with %d hidden layers: groups run only about 1.3 times "

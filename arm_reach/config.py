@@ -31,6 +31,11 @@ class ConfigError(ValueError):
     """A configuration that cannot be run; the message names the dotted key."""
 
 
+class MachineLacks(ConfigError):
+    """A configuration this machine cannot run, though another could: a CUDA device, or more
+    memory, than it has (a run begun elsewhere resumes only where it can)."""
+
+
 class _Loader(yaml.SafeLoader):
     """YAML as people write configs: `1e-3` is a float (YAML 1.1 reads it as a string), only
     true/false are booleans (`yes`, `on`, `no`, `off` stay strings, and a bool field refuses
@@ -457,7 +462,11 @@ def resolve_config_path(name: str | Path) -> Path:
     if path.suffix in ("", ".yaml") and packaged.is_file() and len(path.parts) == 1:
         return packaged  # (a folder of that name here, a comparison's, does not hide it)
     if path.is_dir():
-        raise ConfigError(f"config {show(str(name))}: a folder, where a YAML file belongs")
+        run = ((path / "config.yaml").is_file() and
+               f" (a run directory: `arm-reach train --resume {path}` continues it, and "
+               f"{path / 'config.yaml'} is its config)")
+        raise ConfigError(f"config {show(str(name))}: a folder, where a YAML file belongs"
+                          f"{run or ''}")
     names = sorted(p.stem for p in data_dir("configs").glob("*.yaml"))
     gone = RETIRED.get(path.stem, "") if len(path.parts) == 1 else ""
     raise ConfigError(f"config {show(str(name))}: no such file{gone}; packaged configs are "
@@ -502,6 +511,7 @@ def _with_base(data: dict, path: Path | None, seen: tuple[Path, ...] = ()) -> di
     if not isinstance(base, str | Path) or not str(base).strip():
         raise ConfigError(f"{where}base: expected the name or path of one config, got "
                           f"{show(base)}")
+    base = os.path.expanduser(base)  # `base: ~/configs/mine.yaml`, as a shell would have it
     base_path = path.parent / base if path is not None else Path(base)
     if not base_path.is_file():
         try:

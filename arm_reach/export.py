@@ -10,14 +10,13 @@ import time
 from pathlib import Path
 
 from arm_reach.io import atomic_write_files, check_out, json_safe, read_json
-from arm_reach.report import check_runs, load_runs, median_run, run_name
+from arm_reach.report import load_comparison, median_run, run_name
 
 
 def choose(comparison: Path, condition: str, member: str | None = None) -> tuple[dict, list]:
     """(the run to ship, every finished run of the condition); the median run needs every run
     of the condition finished, so that all are taken at the same final story."""
-    runs = load_runs(comparison)
-    check_runs(runs)  # damaged logs, or runs of two configs, as the report refuses them
+    runs = load_comparison(comparison)
     if condition not in runs:
         raise ValueError(f"--condition: allowed are {sorted(runs)} (the conditions in "
                          f"{comparison}), got {condition!r}")

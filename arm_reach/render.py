@@ -103,6 +103,29 @@ def check_size(size: int) -> None:
         raise ValueError(f"--size: at most {MAX_SIZE} pixels, got {size}")
 
 
+def check_ffmpeg() -> str:
+    """The ffmpeg that will write the MP4 (IMAGEIO_FFMPEG_EXE's, else imageio-ffmpeg's own or
+    the system's), refused before any rollout when there is none this machine can run."""
+    import shutil
+
+    import imageio_ffmpeg
+    named = os.environ.get("IMAGEIO_FFMPEG_EXE")
+    try:
+        exe = imageio_ffmpeg.get_ffmpeg_exe()
+    except RuntimeError:
+        raise RenderError("no ffmpeg to write the MP4 with: imageio-ffmpeg has no binary of "
+                          "its own here and none is on PATH; Debian: apt-get install ffmpeg, "
+                          "or name one in IMAGEIO_FFMPEG_EXE") from None
+    if shutil.which(exe) is None:
+        if named:
+            raise RenderError(f"IMAGEIO_FFMPEG_EXE={named!r}: no program this machine can "
+                              "run; name an ffmpeg there, or unset it to use imageio-ffmpeg's "
+                              "own")
+        raise RenderError(f"imageio-ffmpeg's ffmpeg {exe!r} cannot be run here; Debian: "
+                          "apt-get install ffmpeg, and name it in IMAGEIO_FFMPEG_EXE")
+    return exe
+
+
 @contextlib.contextmanager
 def _ffmpeg_said(path: Path) -> Iterator[None]:
     """ffmpeg that stops taking frames (killed, a full disk, no libx264) is one line, not
@@ -179,6 +202,7 @@ def render_traces(physics, traces: list[EpisodeTrace], path: Path, size: int = 4
         raise ValueError(f"{path}: no episodes to draw")
     check_camera(model, camera)
     check_frame_skip(frame_skip)
+    check_ffmpeg()
     renderer = make_renderer(model, size)
     target_site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "target")
     fps = 1.0 / (control_timestep * frame_skip)

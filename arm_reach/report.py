@@ -77,10 +77,19 @@ def check_name(d: Path, config) -> None:
                           "out (a copy of another member?)")
 
 
+def comparison_dir(path: str | Path) -> Path:
+    """`path`, refused unless it is a folder."""
+    out = Path(path)
+    if not out.is_dir():
+        raise FileNotFoundError(f"{out}: {'a file' if out.exists() else 'no such folder'}; give "
+                                "a comparison folder (the --out of `arm-reach compare`)")
+    return out
+
+
 def load_runs(out: Path) -> dict[str, list[dict]]:
     """condition -> [{"seed", "dir", "stories", "episodes", "done"}] for each run in out/."""
     runs: dict[str, list[dict]] = defaultdict(list)
-    for d in sorted(Path(out).iterdir()):
+    for d in sorted(comparison_dir(out).iterdir()):
         m = _NAME.match(d.name)
         if not m:
             continue
@@ -352,6 +361,14 @@ def _per_story(runs: dict) -> list[str]:
                          f"{'-' if not math.isfinite(rel) else f'{rel:.2f}'}")
         lines.append(f"| {j + 1} | " + " | ".join(cells) + " |")
     return [*lines, ""]
+
+
+def load_comparison(out: Path) -> dict:
+    """`load_runs`, refused as the report refuses them (`check_runs`): damaged logs, or runs of
+    two configs."""
+    runs = load_runs(out)
+    check_runs(runs)
+    return runs
 
 
 def report(out: Path, figures: Path | None = None, story_for_fig4: int = 1,

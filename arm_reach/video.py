@@ -74,8 +74,9 @@ def default_name(agent_path: Path) -> str:
 
 def rollout_video(source: str, out: Path | None, targets: str = "8", episodes: int = 1,
                   size: int = 480, camera: str = "top", seed: int = 0,
-                  frame_skip: int = 1) -> tuple[Path, dict]:
-    """Noise-free rollouts at S_min from seeded start poses; returns the path and a summary."""
+                  frame_skip: int = 1, arm: str | None = None) -> tuple[Path, dict]:
+    """Noise-free rollouts at S_min from seeded start poses; returns the path and a summary.
+    `arm`: the agent's MJCF moved elsewhere (`training.evaluate.open_agent`)."""
     from arm_reach.env import make_env, target_layout
     from arm_reach.errors import unstable_said
     from arm_reach.training.evaluate import check_fits, open_agent
@@ -85,7 +86,7 @@ def rollout_video(source: str, out: Path | None, targets: str = "8", episodes: i
     agent_path = resolve_agent(source)
     out = check_out(out or Path("videos") / f"{default_name(agent_path)}.mp4", "--out",
                     suffix=".mp4")
-    agent, config, physics = open_agent(agent_path)
+    agent, config, physics = open_agent(agent_path, arm)
     train, test = target_layout(physics, config.layout)
     env = make_env(config.env.arm, seed=seed, config=config.env)
     check_fits(agent_path, agent, env, config.env.arm)

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from arm_reach.report import load_runs
+from arm_reach.report import load_comparison
 from arm_reach.training.rundir import load_run_config
 
 
@@ -58,7 +58,11 @@ def main() -> None:
     print("| condition | stories | runs | transitions in R_M | reached (terminal) transitions "
           "| share from episodes that reached |")
     print("| --- | --- | --- | --- | --- | --- |")
-    for cond, runs in sorted(load_runs(args.out).items()):
+    try:
+        comparison = load_comparison(args.out)
+    except (OSError, ValueError) as e:
+        raise SystemExit(str(e)) from None
+    for cond, runs in sorted(comparison.items()):
         ends = []
         for r in runs:
             config = load_run_config(r["dir"])

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from arm_reach.report import load_runs
+from arm_reach.report import load_comparison
 
 
 def _runs(spec: str) -> tuple[str, dict[int, dict]]:
@@ -25,7 +25,7 @@ def _runs(spec: str) -> tuple[str, dict[int, dict]]:
     if not sep or not folder:
         raise SystemExit(f"{spec}: expected DIR:CONDITION (e.g. runs/quick:baseline)")
     try:
-        runs = load_runs(Path(folder))
+        runs = load_comparison(Path(folder))
     except (OSError, ValueError) as e:
         raise SystemExit(str(e)) from None
     if condition not in runs:

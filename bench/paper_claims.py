@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 from scipy.stats import permutation_test
 
-from arm_reach.report import _column, bootstrap_ci, load_runs, ratio_ci
+from arm_reach.report import _column, bootstrap_ci, load_comparison, ratio_ci
 
 CONDITIONS = ("simplification", "baseline")
 
@@ -79,7 +79,10 @@ def main() -> None:
                    "story every run reached)")
     p.add_argument("--seed", type=int, default=0, help="bootstrap and permutation seed")
     args = p.parse_args()
-    runs = load_runs(args.comparison)
+    try:
+        runs = load_comparison(args.comparison)
+    except (OSError, ValueError) as e:
+        raise SystemExit(str(e)) from None
     missing = [c for c in CONDITIONS if c not in runs]
     if missing:
         raise SystemExit(f"{args.comparison}: no {missing[0]!r} runs (has {sorted(runs)})")

@@ -12,7 +12,7 @@ import argparse
 from collections import defaultdict
 from pathlib import Path
 
-from arm_reach.report import load_runs
+from arm_reach.report import load_comparison
 
 
 def main() -> None:
@@ -30,7 +30,11 @@ def main() -> None:
             p.error(f"--story: N or A-B, got {args.story!r}")
         if not 1 <= first <= last:
             p.error(f"--story: stories are numbered from 1, A <= B; got {args.story!r}")
-    for cond, runs in sorted(load_runs(args.out).items()):
+    try:
+        comparison = load_comparison(args.out)
+    except (OSError, ValueError) as e:
+        raise SystemExit(str(e)) from None
+    for cond, runs in sorted(comparison.items()):
         bands: dict[int, list[int]] = defaultdict(lambda: [0, 0])
         streaks = []
         for r in runs:

@@ -25,14 +25,24 @@ from pathlib import Path
 import numpy as np
 from scipy.stats import permutation_test
 
-from arm_reach.report import _column, _fmt_ci, _nanmean, bootstrap_ci, load_runs, ratio_ci
+from arm_reach.report import (
+    _column,
+    _fmt_ci,
+    _nanmean,
+    bootstrap_ci,
+    load_comparison,
+    ratio_ci,
+)
 
 
 def _runs(specs: str) -> list[dict]:
     out: list[dict] = []
     for spec in specs.split("+"):
         folder, _, condition = spec.rpartition(":")
-        runs = load_runs(Path(folder))
+        try:
+            runs = load_comparison(Path(folder))
+        except (OSError, ValueError) as e:
+            raise SystemExit(str(e)) from None
         if condition not in runs:
             raise SystemExit(f"{spec}: no {condition!r} runs in {folder} (has {sorted(runs)})")
         out += sorted(runs[condition], key=lambda r: r["seed"])

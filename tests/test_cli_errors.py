@@ -1047,3 +1047,27 @@ def test_an_unstable_member_beside_finished_stories_says_they_are_kept(tmp_path,
     assert len(err.splitlines()) == 1 and "the simulation went unstable" in err, err
     assert "finished runs and stories are kept" in err, err
     assert (out / "baseline_seed0" / "stories.csv").is_file()
+
+
+@pytest.mark.parametrize("ffmpeg", ["named", "none"])
+def test_a_video_without_an_ffmpeg_that_runs_is_refused_before_any_rollout(tmp_path, capsys,
+                                                                          monkeypatch, ffmpeg):
+    """imageio would find out only at the first frame, after the rollouts, with a traceback."""
+    import imageio_ffmpeg
+
+    from arm_reach import render
+    if ffmpeg == "named":
+        monkeypatch.setenv("IMAGEIO_FFMPEG_EXE", str(tmp_path / "no_such_ffmpeg"))
+        said = f"IMAGEIO_FFMPEG_EXE='{tmp_path / 'no_such_ffmpeg'}': no program this machine"
+    else:
+        def none():
+            raise RuntimeError("No ffmpeg exe could be found.")
+        monkeypatch.delenv("IMAGEIO_FFMPEG_EXE", raising=False)
+        monkeypatch.setattr(imageio_ffmpeg, "get_ffmpeg_exe", none)
+        said = "no ffmpeg to write the MP4 with"
+    monkeypatch.setattr(render, "probe_gl", lambda: pytest.fail("OpenGL asked for first"))
+    out = tmp_path / "v.mp4"
+    assert main(["video", "arm_2dof_simplification", "--out", str(out)]) == 4
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and said in err, err
+    assert "Traceback" not in err and not out.exists()

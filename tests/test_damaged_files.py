@@ -552,6 +552,54 @@ def test_a_story_checkpoint_can_be_evaluated_again_but_not_written_over(stopped,
     assert not (stopped / "agent.pt").exists()
 
 
+def test_an_evaluation_replaces_an_earlier_one_but_no_other_file(finished, tmp_path, capsys):
+    out = tmp_path / "e.json"
+    for _ in range(2):
+        code, err = run_cli(capsys, "evaluate", finished, "--out", out)
+        assert code == 0, err
+    earlier = out.read_text()
+    export = shutil.copy(AGENTS / "arm_2dof_baseline.json", tmp_path / "exported.json")
+    kept = Path(export).read_text()
+    for other, text in [(Path(export), kept), (tmp_path / "notes.json", "not JSON\n"),
+                        (tmp_path / "list.json", "[1, 2]\n")]:
+        other.write_text(text)
+        code, err = run_cli(capsys, "evaluate", finished, "--out", other)
+        assert code == 2
+        one_line(err, f"--out: {other} exists and is not an earlier evaluation")
+        assert other.read_text() == text
+    assert out.read_text() == earlier
+
+
+def test_an_agent_whose_mjcf_was_moved_is_opened_with_arm_and_the_same_model_only(
+        finished, tmp_path, capsys):
+    moved = tmp_path / "now" / "arm.xml"
+    moved.parent.mkdir()
+    shutil.copy(data_dir("assets") / "arm_2dof.xml", moved)
+    data = torch.load(finished / "agent.pt", weights_only=True)
+    assert data["model"]["digest"]
+    data["config"]["env"]["arm"] = str(tmp_path / "then" / "arm.xml")  # trained there
+    torch.save(data, tmp_path / "agent.pt")
+    out = tmp_path / "e.json"
+    code, err = run_cli(capsys, "evaluate", tmp_path / "agent.pt", "--out", out)
+    assert code == 2
+    one_line(err, "env.arm: MJCF file not found", "--arm PATH names where it is now")
+    code, err = run_cli(capsys, "evaluate", tmp_path / "agent.pt", "--out", out, "--arm", moved)
+    assert code == 0, err
+    assert json.loads(out.read_text())["agent"] == str(tmp_path / "agent.pt")
+    edited = tmp_path / "edited.xml"
+    text = moved.read_text()
+    assert text.count('kp="') >= 1
+    edited.write_text(text.replace('kp="', 'kp="2', 1))
+    for arm, needle in [(edited, "is not the one"), (tmp_path / "none.xml", "--arm: env.arm: "
+                                                     "MJCF file not found")]:
+        code, err = run_cli(capsys, "evaluate", tmp_path / "agent.pt", "--out", out, "--arm", arm)
+        assert code == 2
+        one_line(err, needle)
+    code, err = run_cli(capsys, "video", finished, "--curriculum", "--story", "1", "--arm", moved)
+    assert code == 2
+    one_line(err, "--arm: not with --curriculum")
+
+
 def test_an_empty_recording_is_named_as_one(tmp_path):
     from arm_reach.training.recording import load_traces, save_traces
     (tmp_path / "story_0001.npz").write_bytes(b"")
@@ -628,8 +676,63 @@ def test_a_resume_without_the_compiler_it_began_with_says_what_can_be_done(stopp
     code, err = run_cli(capsys, "train", "--resume", stopped, "-q")
     assert code == 4
     one_line(err, "agent.update: native", "a run resumes only with the config it began with",
-             "resume it where that compiler is")
+             "resume it on a machine that has what it asks for")
     assert (stopped / "stories.csv").read_text() == rows
+
+
+def _lacking(monkeypatch, lacks: str, run: Path | None = None) -> str:
+    """This machine made to lack what a run asks for: its CUDA device, or memory."""
+    if lacks == "device":
+        monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
+        text = (run / "config.yaml").read_text()
+        assert "device: cpu" in text
+        atomic_write_text(run / "config.yaml", text.replace("device: cpu", "device: cuda"))
+        return "agent.device: 'cuda' but this torch has no CUDA device"
+    from arm_reach.agents import ddpg
+    from arm_reach.training import run as run_module
+    for module in (ddpg, run_module):
+        monkeypatch.setattr(module, "physical_memory", lambda: 4096)
+    return "more than this machine's 0.0 GiB"
+
+
+@pytest.mark.parametrize("lacks", ["device", "memory"])
+def test_a_resume_on_a_machine_that_lacks_what_it_began_with_says_what_can_be_done(
+        stopped, capsys, monkeypatch, lacks):
+    """(Editing the config to what this machine has would be refused: a run resumes only
+    with the config it began with.)"""
+    said = _lacking(monkeypatch, lacks, stopped)
+    rows = (stopped / "stories.csv").read_text()
+    code, err = run_cli(capsys, "train", "--resume", stopped, "-q")
+    assert code == 2
+    one_line(err, said, "a run resumes only with the config it began with",
+             "resume it on a machine that has what it asks for, or train anew")
+    assert (stopped / "stories.csv").read_text() == rows
+
+
+def test_a_comparison_whose_begun_runs_this_machine_cannot_hold_says_what_can_be_done(
+        tmp_path, capsys, monkeypatch):
+    from arm_reach.compare import members
+    over = ["story.count=2", "story.max_episodes=4"]
+    args = ["compare", "smoke", "--seeds", "1", "--conditions", "simplification", "-q",
+            *[a for o in over for a in ("--set", o)], "--out", tmp_path / "cmp"]
+    said = _lacking(monkeypatch, "memory")
+    code, err = run_cli(capsys, *args)  # nothing begun: what this machine lacks, no more
+    assert code == 2
+    one_line(err, said)
+    assert "begun" not in err and not (tmp_path / "cmp").exists()
+    monkeypatch.undo()
+    run = tmp_path / "cmp" / "simplification_seed0"
+    with pytest.raises(KeyboardInterrupt):
+        train(members("smoke", 1, ["simplification"], over)[0].config, run,
+              on_story=_stop_after_first_story)
+    rows = (run / "stories.csv").read_text()
+    said = _lacking(monkeypatch, "memory")
+    code, err = run_cli(capsys, *args)
+    assert code == 2
+    one_line(err, said, f"the runs begun in {tmp_path / 'cmp'} (1, such as "
+             "simplification_seed0) resume only with the config they began with",
+             "or give a new --out")
+    assert (run / "stories.csv").read_text() == rows
 
 
 def test_finished_runs_need_no_compiler_to_be_resumed_or_reported(finished, comparison,

@@ -557,3 +557,25 @@ def test_main_memory_of_reached_episodes_only(tmp_path, condition):
     assert kept and main_memory["size"] == sum(kept)
     assert main_memory["terminal"].sum() == len(kept)  # each ends in its one terminal step
     assert int(read_csv(out / "stories.csv")[0]["main_memory"]) == sum(kept)
+
+
+def test_a_base_under_the_home_folder_is_found_by_a_tilde(tmp_path, monkeypatch):
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    (tmp_path / "home" / "configs").mkdir(parents=True)
+    (tmp_path / "home" / "configs" / "mine.yaml").write_text("base: smoke\nseed: 5\n")
+    (tmp_path / "child.yaml").write_text("base: ~/configs/mine.yaml\nagent:\n  gamma: 0.9\n")
+    config = load_config(tmp_path / "child.yaml")
+    assert (config.seed, config.agent.gamma) == (5, 0.9)
+
+
+def test_a_run_directory_given_as_a_config_is_told_how_to_resume(tmp_path):
+    from arm_reach.config import ConfigError
+    run = tmp_path / "run"
+    run.mkdir()
+    with pytest.raises(ConfigError, match="a folder, where a YAML file belongs$"):
+        load_config(run)
+    (run / "config.yaml").write_text("base: smoke\n")
+    with pytest.raises(ConfigError, match=re.escape(
+            f"a folder, where a YAML file belongs (a run directory: `arm-reach train --resume "
+            f"{run}` continues it, and {run / 'config.yaml'} is its config)")):
+        load_config(run)

@@ -18,7 +18,7 @@ import torch
 from arm_reach.agents import losses, native
 from arm_reach.agents.adam import AdamState, adam_step
 from arm_reach.agents.networks import MLP, backward, forward, init_mlp
-from arm_reach.config import AgentConfig, Config, ConfigError, from_dict, to_dict
+from arm_reach.config import AgentConfig, Config, ConfigError, MachineLacks, from_dict, to_dict
 from arm_reach.errors import NativeBuildError, NonFiniteLossError, first_line
 from arm_reach.io import atomic_torch_save, load_torch
 from arm_reach.resources import physical_memory
@@ -138,7 +138,7 @@ def check_fits_memory(obs_dim: int, action_dim: int, config: AgentConfig,
         key, allowed = (("agent.hidden", "narrower or fewer layers (the paper: [400])")
                         if weights >= activations else
                         ("agent.batch_size", "a smaller mini-batch (the paper: 64)"))
-        raise ConfigError(f"{key}: networks of widths {hidden} ({n:,} parameters{each}) and "
+        raise MachineLacks(f"{key}: networks of widths {hidden} ({n:,} parameters{each}) and "
                           f"mini-batches of {config.batch_size:,} need at least "
                           f"{(weights + activations) / 2**30:,.1f} GiB (actor, critic, their "
                           f"targets, Adam state and a mini-batch's activations), more than "
@@ -151,11 +151,11 @@ def check_device(config: AgentConfig) -> None:
     if not config.device.startswith("cuda"):
         return
     if not torch.cuda.is_available():
-        raise ConfigError(f"agent.device: {config.device!r} but this torch has no CUDA "
+        raise MachineLacks(f"agent.device: {config.device!r} but this torch has no CUDA "
                           "device; allowed here: 'cpu'")
     index, count = config.device.partition(":")[2], torch.cuda.device_count()
     if index and int(index) >= count:
-        raise ConfigError(f"agent.device: {config.device!r} but this machine has {count} CUDA "
+        raise MachineLacks(f"agent.device: {config.device!r} but this machine has {count} CUDA "
                           f"device{'s' if count > 1 else ''}; allowed here: 'cpu', 'cuda' or "
                           f"{' '.join(f'cuda:{i}' for i in range(count))}")
 

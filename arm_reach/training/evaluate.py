@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from collections.abc import Callable
@@ -21,8 +22,8 @@ from arm_reach.env import (
 )
 from arm_reach.env.physics import ArmPhysics
 from arm_reach.errors import unstable_said
-from arm_reach.io import atomic_write_text, check_out, json_safe
-from arm_reach.resources import data_dir, resolve_agent
+from arm_reach.io import atomic_write_text, check_out, json_safe, read_json
+from arm_reach.resources import arm_key, data_dir, resolve_agent
 from arm_reach.training.evaluation import Evaluator
 
 
@@ -48,17 +49,29 @@ def default_out(agent_path: Path) -> Path:
     return Path(name) if shipped else agent_path.with_name(name)
 
 
-def open_agent(path: Path) -> tuple[DDPG, Config, ArmPhysics]:
-    """An agent file and the physics of its config's arm: an arm that cannot be loaded (a
-    model file moved since the run), or another model than the one it was trained on (by the
-    digest the file holds), is an error of the agent file."""
+def open_agent(path: Path, arm: str | None = None) -> tuple[DDPG, Config, ArmPhysics]:
+    """An agent file and the physics of its config's arm, or of `arm` (the same MJCF moved
+    elsewhere: the model digest the file holds must match): an arm that cannot be loaded (a
+    model file moved since the run), or another model than the one it was trained on, is an
+    error of the agent file."""
     from arm_reach.training.rundir import check_agent_of_run
     agent, config, model = read_agent(path)
     check_agent_of_run(path, config)
+    if arm is not None:
+        if not isinstance(model, dict) or "digest" not in model:
+            raise ValueError(f"--arm: {path} holds no digest of the model it was trained on "
+                             "(written before arm-reach kept one), so another arm file cannot "
+                             f"be checked against it; put the MJCF back at {config.env.arm}")
+        config = dataclasses.replace(config, env=dataclasses.replace(config.env,
+                                                                     arm=arm_key(arm)))
     try:
         physics = load_physics(config.env.arm)
     except (FileNotFoundError, ValueError) as e:
-        raise ConfigError(f"{path}: the agent's config: {e}") from None
+        if arm is not None:
+            raise ConfigError(f"--arm: {e}") from None
+        moved = ("; if the MJCF file was moved, --arm PATH names where it is now"
+                 if isinstance(e, FileNotFoundError) else "")
+        raise ConfigError(f"{path}: the agent's config: {e}{moved}") from None
     check_model(path, model, model_digest(config.env.arm, physics), config.env.arm,
                 f"{path} was trained on", "it would run on another physics")
     try:  # what only the arm can check: its layout, and S_min on its targets
@@ -80,13 +93,29 @@ def check_fits(path: Path, agent: DDPG, env, arm: str) -> None:
                          f"{want[0]} and {want[1]}; the file is damaged or of another arm")
 
 
+def check_replaceable(out: Path) -> None:
+    """An evaluation replaces only an earlier one (a JSON that names its agent), never another
+    file of the user's: an export's JSON beside its agent, a config, a figure."""
+    if not out.exists():
+        return
+    try:
+        earlier = "agent" in read_json(out)
+    except (ValueError, OSError):
+        earlier = False
+    if not earlier:
+        raise ValueError(f"--out: {out} exists and is not an earlier evaluation (the JSON of "
+                         "one names its agent): give another --out, or move that file")
+
+
 def evaluate_agent(source: str | Path, out: str | Path | None = None,
-                   on_done: Callable[[int, int], None] | None = None) -> dict:
+                   on_done: Callable[[int, int], None] | None = None,
+                   arm: str | None = None) -> dict:
     """Noise-free evaluation at S_min on all training and test targets; writes JSON.
-    `on_done(finished, total)` reports the episodes finished."""
+    `on_done(finished, total)` reports the episodes finished; `arm`, as `open_agent`'s."""
     path = resolve_agent(source)
     out = check_out(default_out(path) if out is None else out, "--out", reads=(path,))
-    agent, config, physics = open_agent(path)
+    check_replaceable(out)
+    agent, config, physics = open_agent(path, arm)
     train, test = target_layout(physics, config.layout)
     evaluator = Evaluator(config, {"train": train, "test": test})
     check_fits(path, agent, evaluator.envs[0], config.env.arm)

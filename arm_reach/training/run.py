@@ -40,6 +40,7 @@ from arm_reach.agents.ddpg import (
 from arm_reach.config import (
     Config,
     ConfigError,
+    MachineLacks,
     describe,
     differences,
     dump_config,
@@ -131,7 +132,7 @@ def check_memory(config: Config, members: int = 1, replay: bool = True) -> None:
     if replay and total is not None and memories > total:  # numpy takes it, fails hours later
         most = total // per_slot
         runs = f"{members} runs at once" if members > 1 else "1 run"
-        raise ConfigError(f"memory.capacity: {runs} x 2 replay memories of {cap:,} "
+        raise MachineLacks(f"memory.capacity: {runs} x 2 replay memories of {cap:,} "
                           f"transitions need {memories / 2**30:,.1f} GiB, more than this "
                           f"machine's {total / 2**30:.1f} GiB; allowed are at most {most:,}")
     counts = {name: getattr(config.layout, name).size for name in ("train", "test")
@@ -143,7 +144,7 @@ def check_memory(config: Config, members: int = 1, replay: bool = True) -> None:
     if need > total:
         name = max(counts, key=counts.get)
         t = getattr(config.layout, name)
-        raise ConfigError(
+        raise MachineLacks(
             f"layout.{name}: {counts[name]:,} targets ({len(t.radii)} radii x {t.azimuths} "
             f"azimuths x {len(t.elevations_deg)} elevations), and evaluation holds one "
             f"environment of arm {config.env.arm} per target evaluated: at least "
