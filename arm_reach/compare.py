@@ -313,15 +313,26 @@ def _check_machine(left: list[Member], out: Path, workers: int, backend: str,
     from arm_reach.config import MachineLacks
     from arm_reach.errors import NativeBuildError
     from arm_reach.training.run import check_memory, check_sizes
+    replay, alone_fits = backend != "ray", False
     try:
         if backend == "local":
             check_update(left[0].config.agent)
         # the runs this machine holds at once (Ray's replay memories are its nodes' to hold)
         at_once = 1 if backend == "ray" else len(left) if lockstep else min(workers, len(left))
         for m in left:
-            check_memory(m.config, at_once, replay=backend != "ray")
+            try:
+                check_memory(m.config, at_once, replay=replay)
+            except MachineLacks:
+                if at_once > 1:  # does one run at a time fit? (if not, that is the error)
+                    for n in left:
+                        check_memory(n.config, 1, replay=replay)
+                    alone_fits = True
+                raise
             check_sizes(m.config)
     except (NativeBuildError, MachineLacks) as e:
+        if alone_fits:
+            raise type(e)(f"{e}; one run at a time fits: --workers 1, without --lockstep "
+                          "(the runs' configs unchanged, so begun runs resume)") from None
         begun = [m.name for m in left if m.status(out) == "resume"]
         if not begun:
             raise

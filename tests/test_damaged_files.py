@@ -561,7 +561,8 @@ def test_an_evaluation_replaces_an_earlier_one_but_no_other_file(finished, tmp_p
     export = shutil.copy(AGENTS / "arm_2dof_baseline.json", tmp_path / "exported.json")
     kept = Path(export).read_text()
     for other, text in [(Path(export), kept), (tmp_path / "notes.json", "not JSON\n"),
-                        (tmp_path / "list.json", "[1, 2]\n")]:
+                        (tmp_path / "list.json", "[1, 2]\n"),
+                        (tmp_path / "config.json", '{"base": "smoke", "agent": {"tau": 0.1}}\n')]:
         other.write_text(text)
         code, err = run_cli(capsys, "evaluate", finished, "--out", other)
         assert code == 2
@@ -571,7 +572,7 @@ def test_an_evaluation_replaces_an_earlier_one_but_no_other_file(finished, tmp_p
 
 
 def test_an_agent_whose_mjcf_was_moved_is_opened_with_arm_and_the_same_model_only(
-        finished, tmp_path, capsys):
+        finished, tmp_path, capsys, monkeypatch):
     moved = tmp_path / "now" / "arm.xml"
     moved.parent.mkdir()
     shutil.copy(data_dir("assets") / "arm_2dof.xml", moved)
@@ -590,11 +591,28 @@ def test_an_agent_whose_mjcf_was_moved_is_opened_with_arm_and_the_same_model_onl
     text = moved.read_text()
     assert text.count('kp="') >= 1
     edited.write_text(text.replace('kp="', 'kp="2', 1))
-    for arm, needle in [(edited, "is not the one"), (tmp_path / "none.xml", "--arm: env.arm: "
-                                                     "MJCF file not found")]:
+    for arm, needle in [(edited, f"--arm: {edited} is not the model {tmp_path / 'agent.pt'} "
+                                 "was trained on: its compiled model differs"),
+                        (tmp_path / "none.xml", "--arm: env.arm: MJCF file not found")]:
         code, err = run_cli(capsys, "evaluate", tmp_path / "agent.pt", "--out", out, "--arm", arm)
         assert code == 2
-        one_line(err, needle)
+        one_line(err, needle, "give --arm the MJCF file it was trained on" if arm == edited
+                 else "")
+    data["model"]["mujoco"] = "0.0.1"  # the digest cannot say: --arm is refused, not warned
+    torch.save(data, tmp_path / "old.pt")
+    code, err = run_cli(capsys, "evaluate", tmp_path / "old.pt", "--out", out, "--arm", moved)
+    assert code == 2
+    one_line(err, "was written under MuJoCo 0.0.1", "cannot be checked")
+    from arm_reach import render, video
+    drawn = []  # no OpenGL here: the rollouts run, their drawing is left out
+    monkeypatch.setattr(render, "probe_gl", lambda: None)
+    monkeypatch.setattr(render, "check_ffmpeg", lambda: "ffmpeg")
+    monkeypatch.setattr(video, "render_traces",
+                        lambda physics, traces, path, **kw: drawn.append(traces) or 1)
+    code, err = run_cli(capsys, "video", tmp_path / "agent.pt", "--out", tmp_path / "v.mp4",
+                        "--targets", "1", "--arm", moved)
+    assert code == 0, err
+    assert len(drawn) == 1 and len(drawn[0]) == 1  # the rollout ran on the moved arm
     code, err = run_cli(capsys, "video", finished, "--curriculum", "--story", "1", "--arm", moved)
     assert code == 2
     one_line(err, "--arm: not with --curriculum")
@@ -733,6 +751,25 @@ def test_a_comparison_whose_begun_runs_this_machine_cannot_hold_says_what_can_be
              "simplification_seed0) resume only with the config they began with",
              "or give a new --out")
     assert (run / "stories.csv").read_text() == rows
+
+
+def test_a_comparison_that_fits_one_run_at_a_time_says_so(tmp_path, capsys, monkeypatch):
+    from arm_reach.config import MachineLacks
+    from arm_reach.training import run as run_module
+    real = run_module.check_memory
+
+    def fits_one(config, members=1, replay=True):
+        real(config, members, replay)
+        if members > 1:
+            raise MachineLacks(f"memory.capacity: {members} runs at once do not fit")
+    monkeypatch.setattr(run_module, "check_memory", fits_one)
+    out = tmp_path / "cmp"
+    code, err = run_cli(capsys, "compare", "smoke", "--seeds", "2", "--conditions", "baseline",
+                        "-q", "--out", out)
+    assert code == 2
+    one_line(err, "memory.capacity: 2 runs at once do not fit; one run at a time fits: "
+             "--workers 1, without --lockstep")
+    assert not out.exists()
 
 
 def test_finished_runs_need_no_compiler_to_be_resumed_or_reported(finished, comparison,

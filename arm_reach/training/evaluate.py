@@ -72,8 +72,17 @@ def open_agent(path: Path, arm: str | None = None) -> tuple[DDPG, Config, ArmPhy
         moved = ("; if the MJCF file was moved, --arm PATH names where it is now"
                  if isinstance(e, FileNotFoundError) else "")
         raise ConfigError(f"{path}: the agent's config: {e}{moved}") from None
-    check_model(path, model, model_digest(config.env.arm, physics), config.env.arm,
-                f"{path} was trained on", "it would run on another physics")
+    now = model_digest(config.env.arm, physics)
+    if arm is not None and (model.get("mujoco"), model["digest"]) != (now["mujoco"],
+                                                                     now["digest"]):
+        why = (f"its compiled model differs (digest {model['digest']} there, {now['digest']} "
+               "here)" if model.get("mujoco") == now["mujoco"] else
+               f"{path} was written under MuJoCo {model.get('mujoco')}, this is "
+               f"{now['mujoco']}, so whether it is cannot be checked")
+        raise ConfigError(f"--arm: {arm} is not the model {path} was trained on: {why}; give "
+                          "--arm the MJCF file it was trained on")
+    check_model(path, model, now, config.env.arm, f"{path} was trained on",
+                "it would run on another physics")
     try:  # what only the arm can check: its layout, and S_min on its targets
         train, test = target_layout(physics, config.layout)
         check_target_size(physics, np.concatenate([train, test]), config.curriculum.s_min,
@@ -94,14 +103,16 @@ def check_fits(path: Path, agent: DDPG, env, arm: str) -> None:
 
 
 def check_replaceable(out: Path) -> None:
-    """An evaluation replaces only an earlier one (a JSON that names its agent), never another
-    file of the user's: an export's JSON beside its agent, a config, a figure."""
+    """An evaluation replaces only an earlier one (a JSON that names its agent and holds success
+    per target), never another file of the user's: an export's JSON beside its agent, a config
+    written as JSON, a figure."""
     if not out.exists():
         return
     try:
-        earlier = "agent" in read_json(out)
+        data = read_json(out)
     except (ValueError, OSError):
-        earlier = False
+        data = {}
+    earlier = isinstance(data.get("agent"), str) and any(k.endswith("_per_target") for k in data)
     if not earlier:
         raise ValueError(f"--out: {out} exists and is not an earlier evaluation (the JSON of "
                          "one names its agent): give another --out, or move that file")
