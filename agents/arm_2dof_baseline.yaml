@@ -1,4 +1,4 @@
-seed: 2
+seed: 8
 torch_threads: 1
 env:
   arm: arm_2dof
@@ -47,6 +47,7 @@ story:
 memory:
   capacity: 1000000
   relabel_size: false
+  main_episodes: all
 agent:
   hidden:
   - 400
@@ -58,6 +59,7 @@ agent:
   sigma_start: 0.3
   sigma_end: 0.05
   sigma_episodes: 300
+  sigma_schedule: run
   device: cpu
   compile: true
   update: auto
