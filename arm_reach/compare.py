@@ -323,10 +323,13 @@ def _check_machine(left: list[Member], out: Path, workers: int, backend: str,
             try:
                 check_memory(m.config, at_once, replay=replay)
             except MachineLacks:
-                if at_once > 1:  # does one run at a time fit? (if not, that is the error)
-                    for n in left:
-                        check_memory(n.config, 1, replay=replay)
-                    alone_fits = True
+                if at_once > 1:  # does one run at a time fit?
+                    try:
+                        for n in left:
+                            check_memory(n.config, 1, replay=replay)
+                        alone_fits = True
+                    except MachineLacks:
+                        pass  # no: what was asked for is the error
                 raise
             check_sizes(m.config)
     except (NativeBuildError, MachineLacks) as e:
