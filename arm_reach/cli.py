@@ -355,6 +355,10 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}; see {self.prog} --help\n")
 
 
+_ARM_HELP = ("the MJCF file the agent was trained on, moved since (it must compile to the same "
+             "model; default: the agent's env.arm)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(
         prog="arm-reach",
@@ -383,9 +387,7 @@ def build_parser() -> argparse.ArgumentParser:
                        "agent's name, noise-free at the minimum target size.")
     e.add_argument("agent", metavar="RUN_DIR_OR_AGENT")
     e.add_argument("--out", help="JSON file to write (default: beside the agent)")
-    e.add_argument("--arm", metavar="MJCF", help="the MJCF file the agent was trained on, "
-                   "moved since (it must compile to the same model; default: the agent's "
-                   "env.arm)")
+    e.add_argument("--arm", metavar="MJCF", help=_ARM_HELP)
     e.set_defaults(func=cmd_evaluate)
 
     c = sub.add_parser("compare", help="both conditions over several seeds, then the report",
@@ -458,9 +460,7 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--size", type=int, default=480,
                    help="frame size in pixels, a multiple of 16, at most 4096")
     v.add_argument("--camera", default="top", help="camera name in the MJCF (default top)")
-    v.add_argument("--arm", metavar="MJCF", help="the MJCF file the agent was trained on, "
-                   "moved since (it must compile to the same model; default: the agent's "
-                   "env.arm)")
+    v.add_argument("--arm", metavar="MJCF", help=_ARM_HELP)
     v.add_argument("--curriculum", action="store_true", help="render recorded training episodes")
     v.add_argument("--story", type=int, help="with --curriculum: the story (numbered from 1)")
     v.add_argument("--frame-skip", type=int, help="control steps per frame, 1..100 (default 1; "
