@@ -304,6 +304,17 @@ def _stop(processes) -> None:
             proc.join(timeout=5)
 
 
+def _fit_one_at_a_time(left: list[Member], replay: bool) -> bool:
+    from arm_reach.config import MachineLacks
+    from arm_reach.training.run import check_memory
+    try:
+        for m in left:
+            check_memory(m.config, 1, replay=replay)
+    except MachineLacks:
+        return False
+    return True
+
+
 def _check_machine(left: list[Member], out: Path, workers: int, backend: str,
                    lockstep: bool) -> None:
     """Refuse, before anything is written, what the runs `left` cannot do here: a C build that
@@ -322,14 +333,8 @@ def _check_machine(left: list[Member], out: Path, workers: int, backend: str,
         for m in left:
             try:
                 check_memory(m.config, at_once, replay=replay)
-            except MachineLacks:
-                if at_once > 1:  # does one run at a time fit?
-                    try:
-                        for n in left:
-                            check_memory(n.config, 1, replay=replay)
-                        alone_fits = True
-                    except MachineLacks:
-                        pass  # no: what was asked for is the error
+            except MachineLacks:  # (if not even one at a time fits, what was asked is the error)
+                alone_fits = at_once > 1 and _fit_one_at_a_time(left, replay)
                 raise
             check_sizes(m.config)
     except (NativeBuildError, MachineLacks) as e:
