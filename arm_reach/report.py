@@ -52,12 +52,11 @@ def _load_run(d: Path) -> dict:
     return {"dir": d, "stories": stories, "episodes": episodes, "done": done}
 
 
-def check_run(d: Path, config=None) -> None:
+def check_run(d: Path, config) -> None:
     """A run folder's logs, checked as the report checks them (`_table`, `_check_rows`): one
     error naming the file if they are damaged, or fall short of a finished run's stories.
-    `config` is the run's, if already read."""
-    from arm_reach.training.rundir import load_run_config
-    _check_rows(_load_run(Path(d)), config or load_run_config(d))
+    `config` is the run's (its config.yaml, read already)."""
+    _check_rows(_load_run(Path(d)), config)
 
 
 def run_name(name: str) -> bool:

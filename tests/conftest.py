@@ -64,6 +64,11 @@ def ik(physics, target: np.ndarray, seed: int = 0, restarts: int = 8,
     return None
 
 
+def without_wall(rows: list[dict]) -> list[dict]:
+    """CSV rows without their wall-clock column, the one thing two equal runs may differ in."""
+    return [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]
+
+
 def assert_same_agent(a: Path, b: Path) -> None:
     """Two agent files hold bit-identical networks and optimiser states."""
     def tensors(x):

@@ -7,6 +7,7 @@ import pytest
 from conftest import ARM_CONFIGS, ik
 
 import arm_reach
+from arm_reach.agents import load_agent
 from arm_reach.config import load_config
 from arm_reach.env import load_physics, target_layout
 from arm_reach.io import read_csv
@@ -78,20 +79,13 @@ def test_smoke_training_runs_on_every_arm(arm, tmp_path):
                                    "env.max_steps=40"])
     run = train(config, tmp_path / "run")
     assert json.loads((run / "metrics.json").read_text())["stories"] == 1
-    assert len(read_csv(run / "stories.csv")) == 1 and (run / "agent.pt").is_file()
-
-
-def test_checkpoint_from_another_arm_is_refused(tmp_path):
-    from arm_reach.agents import DDPG
-    config = load_config("smoke", ["story.count=1", "story.max_episodes=2"])
-    run = train(config, tmp_path / "run")
-    import torch
-    state = torch.load(run / "agent.pt", weights_only=False)["agent"]
-    env = arm_reach.make_env("arm_6dof")
-    other = DDPG(env.observation_spec()["observation"].shape[0], env.action_spec().shape[0],
-                 config.agent)
-    with pytest.raises(ValueError, match="does not match"):
-        other.load_state_dict(state)
+    (story,), episodes = read_csv(run / "stories.csv"), read_csv(run / "episodes.csv")
+    # at most max_episodes (3), or a solve within them and the fine-tune's 2 episodes after
+    assert 1 <= len(episodes) == int(story["episodes"]) <= 3 + 2
+    assert all(1 <= int(e["steps"]) <= 40 for e in episodes)
+    agent, saved = load_agent(run / "agent.pt")
+    assert saved.env.arm == arm
+    assert (agent.obs_dim, agent.action_dim) == arm_reach.make_env(arm).dims
 
 
 def test_target_and_fingertip_are_drawn_by_default(arm):

@@ -3,7 +3,7 @@ computes: the same transitions, the same logs, the same weights."""
 
 import numpy as np
 import pytest
-from conftest import assert_same_agent
+from conftest import assert_same_agent, without_wall
 
 from arm_reach.config import ConfigError, load_config
 from arm_reach.env import target_layout
@@ -13,10 +13,6 @@ from arm_reach.training.batched import drive_batched
 from arm_reach.training.evaluation import Evaluator
 from arm_reach.training.lockstep import build_lockstep
 from arm_reach.training.run import build_learner, train
-
-
-def without_wall(rows):
-    return [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]
 
 
 @pytest.mark.parametrize("overrides", [

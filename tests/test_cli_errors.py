@@ -565,7 +565,7 @@ def _group_alive(pgid: int) -> bool:
     return any(int(f[2]) == pgid and f[0] != "Z" for _, f in _processes())
 
 
-def _interrupt(cmd, tmp_path, wait_for, timeout=120, sigterm=False):
+def _interrupt(cmd, wait_for, timeout=120, sigterm=False):
     """Start `cmd`, wait until `wait_for()` holds, Ctrl-C its process group (or, `sigterm`,
     send SIGTERM to the command's own process alone, as `kill PID` does); its result, and
     whether any process of its group outlived it by more than a few seconds."""
@@ -633,7 +633,7 @@ def test_ctrl_c_in_train_names_the_run_to_resume(tmp_path, early):
     run = tmp_path / "run"
     import time
     t0 = time.time()  # early: once Python is up (its SIGINT handler), before the run exists
-    code, err, _ = _interrupt(["train", "smoke", "--out", str(run), "-q"], tmp_path,
+    code, err, _ = _interrupt(["train", "smoke", "--out", str(run), "-q"],
                               (lambda: time.time() - t0 > 1.0) if early else
                               (lambda: (run / "config.yaml").exists()))
     # (Ctrl-C while Python is still importing can end it by the signal itself: -2)
@@ -650,14 +650,14 @@ def test_ctrl_c_in_train_names_the_run_to_resume(tmp_path, early):
 def test_ctrl_c_stops_a_local_compare(tmp_path):
     out = tmp_path / "cmp"
     code, err, lingering = _interrupt(["compare", "smoke", "--seeds", "2", "--out", str(out),
-                                       "-q"], tmp_path, lambda: any(out.glob("*/config.yaml")))
+                                       "-q"], lambda: any(out.glob("*/config.yaml")))
     assert code == 130 and not lingering, err  # its worker processes stop with it
     assert "Traceback" not in err and "the same compare command again resumes" in err
 
 
 def test_sigterm_stops_train_as_ctrl_c_does(tmp_path):
     run = tmp_path / "run"
-    code, err, _ = _interrupt(["train", "smoke", "--out", str(run), "-q"], tmp_path,
+    code, err, _ = _interrupt(["train", "smoke", "--out", str(run), "-q"],
                               lambda: (run / "config.yaml").exists(), sigterm=True)
     assert code == 143, err
     assert "Traceback" not in err and "terminated (SIGTERM)" in err, err
@@ -671,7 +671,7 @@ def test_sigterm_to_compare_alone_stops_its_workers(tmp_path):
     out = tmp_path / "cmp"
     long = ["--set", "story.reliable_successes=1000", "--set", "story.max_episodes=100000"]
     code, err, lingering = _interrupt(["compare", "smoke", "--seeds", "2", "--out", str(out),
-                                       "-q", *long], tmp_path,
+                                       "-q", *long],
                                       lambda: any(out.glob("*/config.yaml")), sigterm=True)
     assert code == 143 and not lingering, err
     assert "Traceback" not in err and "terminated (SIGTERM)" in err, err

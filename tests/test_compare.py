@@ -1,5 +1,6 @@
 import json
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -9,7 +10,7 @@ from pathlib import Path
 
 import pytest
 import torch
-from conftest import assert_same_agent, unstable_arm
+from conftest import assert_same_agent, unstable_arm, without_wall
 
 from arm_reach.cli import main
 from arm_reach.compare import members, new_stories, steps_done
@@ -141,19 +142,13 @@ def test_compare_resumes_a_killed_member(tmp_path):
     assert main([*args, "--out", str(out)]) == 0
     after = read_csv(run / "stories.csv")
     assert after[:kept] == before[:kept]  # resumed, not run again: even wall_s is kept
-    strip = lambda rows: [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]  # noqa
-    assert strip(after) == strip(read_csv(ref / "stories.csv"))
+    assert without_wall(after) == without_wall(read_csv(ref / "stories.csv"))
     assert_same_agent(run / "agent.pt", ref / "agent.pt")
 
 
-def test_compare_refuses_bad_arguments(capsys, tmp_path):
-    assert main(["compare", "smoke", "--conditions", "easy", "--out", str(tmp_path)]) == 2
-    assert "allowed are ['baseline', 'simplification']" in capsys.readouterr().err
-    assert main(["compare", "smoke", "--seeds", "0", "--out", str(tmp_path)]) == 2
-    assert "--seeds: must be 1..10,000 (runs per condition), got 0" in capsys.readouterr().err
-    assert main(["report", str(tmp_path / "empty")]) == 2
-    assert "no such folder" in capsys.readouterr().err
-    with pytest.raises(ConfigError, match="agent.bogus"):
+def test_members_refuse_a_bad_override():
+    """(The CLI's bad arguments to `compare` are among test_cli_errors' cases.)"""
+    with pytest.raises(ConfigError, match=re.escape("agent.bogus: unknown key")):
         members("smoke", 1, ["baseline"], ["agent.bogus=1"])
 
 
@@ -225,9 +220,16 @@ echo $? > "{tmp_path}/unstable.rc"
         assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     finally:
         subprocess.run(["ip", "netns", "del", ns], check=False)
-    for name in ("baseline_seed0", "simplification_seed0"):
-        assert (out / name / "agent.pt").is_file() and (out / name / "stories.csv").is_file()
-    assert (out / "results.md").is_file()
+    # each member is the run `train` makes of its config here
+    for m in members("smoke", 1, ["baseline", "simplification"], ["story.count=1",
+                                                                  "story.max_episodes=4"]):
+        ref = train(m.config, tmp_path / "ref" / m.name)
+        assert without_wall(read_csv(out / m.name / "stories.csv")) == without_wall(
+            read_csv(ref / "stories.csv")), m.name
+        assert (out / m.name / "episodes.csv").read_text() == (ref / "episodes.csv").read_text()
+        assert_same_agent(out / m.name / "agent.pt", ref / "agent.pt")
+    results = (out / "results.md").read_text()
+    assert "| baseline | 1 (1) |" in results and "| simplification | 1 (1) |" in results
     err = (tmp_path / "unstable.err").read_text().strip()
     assert (tmp_path / "unstable.rc").read_text().strip() == "3", err
     # (Ray's own log may say, before it, that this namespace has no route out)
@@ -275,8 +277,7 @@ def test_lockstep_members_write_the_runs_that_train_writes(tmp_path, workers):
                  "--out", str(out), "-q", *[a for o in over for a in ("--set", o)]]) == 0
     for m in members("smoke", 2, ["baseline", "simplification"], over):
         ref = train(m.config, tmp_path / "ref" / m.name)
-        strip = lambda rows: [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]  # noqa
-        assert strip(read_csv(out / m.name / "stories.csv")) == strip(
+        assert without_wall(read_csv(out / m.name / "stories.csv")) == without_wall(
             read_csv(ref / "stories.csv")), m.name
         assert (out / m.name / "episodes.csv").read_text() == (ref / "episodes.csv").read_text()
         assert_same_agent(out / m.name / "agent.pt", ref / "agent.pt")

@@ -1,4 +1,6 @@
 import dataclasses
+import math
+import re
 
 import numpy as np
 import pytest
@@ -217,7 +219,10 @@ def test_adams_powers_are_the_c_librarys_powf_to_where_they_vanish(monkeypatch):
         assert not trow[len(row):].any() and np.array_equal(trow[:len(row)], row)
         for t in (0, 1, 31, 168, len(row) // 2, len(row) - 2):
             assert row[t] == powf(np.float32(beta), float(t))
-    assert table.shape == (2, max(len(r) for r in rows)) == (2, 103_923)
+    assert table.shape == (2, max(len(r) for r in rows))
+    for beta, row in zip(adam.BETAS, rows):  # beta^t falls below float32's least subnormal,
+        vanish = 150 * math.log(2) / -math.log(beta)  # 2^-149, near t = 150 ln 2 / -ln beta
+        assert abs(len(row) - vanish) < 0.01 * vanish  # (988 for 0.9, 103,923 for 0.999)
     monkeypatch.setattr(adam, "_powf", lambda: None)
     adam._powers.cache_clear()
     try:
@@ -270,14 +275,22 @@ def test_checkpoint_round_trip_gives_identical_actions(tmp_path):
 
 
 def test_checkpoint_of_another_shape_is_refused(tmp_path):
-    agent = DDPG(7, 2, CFG)
-    other = DDPG(9, 3, CFG)
-    with pytest.raises(ValueError, match="does not match"):
-        other.load_state_dict(agent.state_dict())
+    """A 2-DoF arm's agent (obs 7, action 2) into a 6-DoF arm's (obs 17, action 6), and the
+    other way round: refused, naming the network and the agent's shape, and nothing copied."""
+    two, six = DDPG(7, 2, CFG, seed=0), DDPG(17, 6, CFG, seed=1)
+    before = [p.clone() for p in six.actor.params()]
+    with pytest.raises(ValueError, match=re.escape(
+            "checkpoint network 'actor' does not match this agent's shape (obs 17, action 6, "
+            "hidden [16], members 1)")):
+        six.load_state_dict(two.state_dict())
+    assert all(torch.equal(p, q) for p, q in zip(before, six.actor.params()))
+    with pytest.raises(ValueError, match=re.escape("(obs 7, action 2, hidden [16], members 1)")):
+        two.load_state_dict(six.state_dict())
     (tmp_path / "x.pt").write_bytes(b"not a checkpoint")
-    with pytest.raises(ValueError, match="not an arm-reach agent"):
+    with pytest.raises(ValueError, match=re.escape(f"{tmp_path / 'x.pt'}: not an arm-reach agent")):
         load_agent(tmp_path / "x.pt")
-    with pytest.raises(FileNotFoundError):
+    with pytest.raises(FileNotFoundError, match=re.escape(
+            f"an arm-reach agent not found: {tmp_path / 'missing.pt'}")):
         load_agent(tmp_path / "missing.pt")
 
 

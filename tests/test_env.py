@@ -177,7 +177,9 @@ def test_a_relative_mjcf_path_is_kept_absolute_so_a_run_works_from_any_folder(tm
 
 
 def test_unknown_arm_names_the_choices():
-    with pytest.raises(ValueError, match="arm_2dof"):
+    with pytest.raises(ValueError, match=re.escape(
+            "env.arm: unknown arm 'no_such_arm': allowed are ['arm_2dof', 'arm_6dof', 'jaco'] "
+            "or a path to an MJCF file")):
         arm_reach.make_env("no_such_arm")
 
 
@@ -186,7 +188,8 @@ def test_model_without_conventions_is_refused(tmp_path):
     path.write_text("<mujoco><worldbody><body name='base'><joint name='j' type='hinge'/>"
                     "<geom size='0.1'/></body></worldbody>"
                     "<actuator><position joint='j'/></actuator></mujoco>")
-    with pytest.raises(ValueError, match="lacks the (site|body)"):
+    with pytest.raises(ValueError, match=re.escape(
+            f"env.arm: {path}: the MJCF model lacks the body 'target_body' (see docs/ASSETS.md)")):
         arm_reach.make_env(path).reset()
 
 

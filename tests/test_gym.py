@@ -61,11 +61,13 @@ def test_bad_constructor_arguments_are_one_clear_error(kwargs, needle):
     assert needle in str(e.value) and len(str(e.value).splitlines()) == 1
 
 
-def test_same_seed_same_start():
+def test_same_seed_same_start_other_seed_other_start():
     env = gym.make("ArmReach-v0")
     a, _ = env.reset(seed=4)
     b, _ = env.reset(seed=4)
+    c, _ = env.reset(seed=5)
     np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, c)
 
 
 def test_stable_baselines3_ddpg_trains_on_it():
@@ -228,10 +230,12 @@ def test_a_refused_first_reset_leaves_the_made_environment_usable(first):
 
 def test_reset_takes_seeds_across_the_whole_range_and_numpy_integers():
     env = ArmReachEnv()
-    env.reset(seed=2**32 - 1)
+    top, _ = env.reset(seed=2**32 - 1)
     a, _ = env.reset(seed=np.int64(7))
     b, _ = env.reset(seed=7)
+    c, _ = env.reset(seed=8)
     np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, c) and not np.array_equal(a, top)
 
 
 @pytest.mark.parametrize("options", [{"target": [0.1, 0.05]}, {"target_size": 0.02}, "x"])

@@ -111,5 +111,5 @@ def test_append_last_adds_what_add_would_have_added(n):
     assert (got.pos, len(got)) == (want.pos, len(want))
     for f in FIELDS:
         np.testing.assert_array_equal(getattr(got, f), getattr(want, f))
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="cannot take the last 6 of 5 transitions"):
         got.append_last(source, 6)  # more than the source holds

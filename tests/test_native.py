@@ -152,10 +152,18 @@ def test_subnormal_moments_are_flushed_and_the_callers_mode_is_restored(update, 
 
 
 def test_one_member_batches_without_a_member_axis():
-    agent = DDPG(8, 2, AgentConfig(hidden=(16,), update="native"), seed=3)
+    """A batch without the member axis is the one member's batch: the same losses and the
+    same weights after, bit for bit, as the same batch given with the axis."""
+    cfg = AgentConfig(hidden=(16,), update="native")
+    flat, axis = DDPG(8, 2, cfg, seed=3), DDPG(8, 2, cfg, seed=3)
     b = _batch(np.random.default_rng(2), 1, 8, 2)
-    c, a = agent.update(Batch(*(x[0] for x in b[:5])))
-    assert c.shape == (1,) and np.isfinite(c).all() and np.isfinite(a).all()
+    c, a = flat.update(Batch(*(x[0] for x in b[:5])))
+    c_axis, a_axis = axis.update(Batch(*b[:5]))
+    assert c.shape == a.shape == (1,) and np.isfinite(c).all() and c[0] != 0
+    np.testing.assert_array_equal(c, c_axis)
+    np.testing.assert_array_equal(a, a_axis)
+    for f, x in zip(_tensors(flat), _tensors(axis)):
+        assert torch.equal(f, x)
 
 
 @pytest.mark.parametrize("cc, cache", [("/bin/false", "cache"), ("/no/such/cc", "cache"),

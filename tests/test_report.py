@@ -64,8 +64,12 @@ def test_the_table_is_taken_at_the_last_story_every_run_reached(comparison, tmp_
     assert "| 1 | 0/2, 100, - | 2/2, 50, 0.80 |" in text
     assert "| 3 | 1/1, 500, 0.10 | - |" in text
     assert "`baseline_seed1` 3" in text and "`simplification_seed0` 2" in text
+    import matplotlib.image
     for n in range(4, 10):
-        assert any((tmp_path / "fig").glob(f"figure{n}_*.png"))
+        (png,) = (tmp_path / "fig").glob(f"figure{n}_*.png")
+        pixels = matplotlib.image.imread(png)
+        assert pixels.ndim == 3 and len(np.unique(pixels.reshape(-1, pixels.shape[-1]),
+                                                  axis=0)) > 10, png.name  # drawn, not blank
 
 
 def test_median_run_is_the_lower_middle_by_test_success(comparison):

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import torch
 import yaml
-from conftest import assert_same_agent
+from conftest import assert_same_agent, without_wall
 
 from arm_reach.cli import main
 from arm_reach.config import ConfigError, EnvConfig, dump_config, load_config
@@ -21,10 +21,6 @@ from arm_reach.training import stories
 from arm_reach.training.run import build_learner, train
 
 SMOKE = load_config("smoke")
-
-
-def without_wall(rows):
-    return [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]
 
 
 def test_story_loop_phases_routing_and_fine_tune(monkeypatch):
@@ -119,15 +115,18 @@ def test_the_default_schedule_falls_over_the_runs_episodes(tmp_path):
     assert noises == pytest.approx(expected)
 
 
-def test_checking_target_sizes_leaves_the_runs_random_streams_alone():
-    from arm_reach.training.run import check_sizes
-    config = load_config("smoke")
-    learner = build_learner(config)
-    states = learner.env.task.random.get_state(), np.random.get_state()
-    check_sizes(config)
-    afters = learner.env.task.random.get_state(), np.random.get_state()
-    for state, after in zip(states, afters):
-        assert all(np.array_equal(a, b) for a, b in zip(state, after))
+def test_checking_target_sizes_changes_nothing_a_run_computes(tmp_path, monkeypatch):
+    """`train` checks the target sizes before the run (drawing start poses on a stream of its
+    own): the run is the one it would be without the check."""
+    from arm_reach.training import run as run_mod
+    config = load_config("smoke", ["story.count=1"])
+    checked = train(config, tmp_path / "checked")
+    monkeypatch.setattr(run_mod, "check_sizes", lambda c: None)
+    unchecked = train(config, tmp_path / "unchecked")
+    for name in ("episodes.csv", "stories.csv"):
+        rows = [without_wall(read_csv(d / name)) for d in (checked, unchecked)]
+        assert rows[0] == rows[1] and len(rows[0]) > 0
+    assert_same_agent(checked / "agent.pt", unchecked / "agent.pt")
 
 
 def test_train_end_to_end_writes_the_run_directory(tmp_path, capsys):
@@ -471,8 +470,11 @@ def test_resume_of_a_finished_run_changes_nothing_and_a_changed_config_is_refuse
     before = (run / "metrics.json").read_text()
     assert train(SMOKE, run, resume=True) == run
     assert (run / "metrics.json").read_text() == before
-    with pytest.raises(ConfigError, match="differs"):
+    with pytest.raises(ConfigError, match=re.escape(
+            "config.yaml differs from the config given to resume (agent.gamma: 0.99 there, "
+            "0.5 here)")):
         train(load_config("smoke", ["agent.gamma=0.5"]), run, resume=True)
+    assert (run / "metrics.json").read_text() == before
 
 
 def test_resume_killed_after_the_last_checkpoint_keeps_the_final_evaluation(tmp_path):
@@ -493,8 +495,14 @@ def test_resume_killed_after_the_last_checkpoint_keeps_the_final_evaluation(tmp_
 def test_story_checkpoints_are_loadable_agents(tmp_path):
     from arm_reach.agents import load_agent
     run = train(SMOKE, tmp_path / "run")
-    agent, config = load_agent(run / "checkpoints" / "story_0001.pt")
-    assert config == SMOKE and agent.act(np.zeros(7)).shape == (2,)
+    first, config = load_agent(run / "checkpoints" / "story_0001.pt")
+    assert config == SMOKE
+    # the last story's checkpoint is the agent the run ends with; the first is earlier
+    assert_same_agent(run / "checkpoints" / "story_0002.pt", run / "agent.pt")
+    last, _ = load_agent(run / "checkpoints" / "story_0002.pt")
+    obs = np.random.default_rng(0).normal(size=(5, 7))
+    acts = [np.stack([a.act(o) for o in obs]) for a in (first, last)]
+    assert acts[0].shape == (5, 2) and not np.array_equal(*acts)
 
 
 @pytest.mark.parametrize("override,needle", [
