@@ -42,7 +42,14 @@ def _story_line(r: dict) -> str:
 def cmd_train(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from arm_reach.config import MachineLacks, load_config
+    from arm_reach.config import (
+        ConfigError,
+        MachineLacks,
+        load_config,
+        parse_override,
+        sets_key,
+        show,
+    )
     from arm_reach.errors import NativeBuildError, TrainingDiverged
     from arm_reach.io import check_out, drop_unbegun
     from arm_reach.training.run import train
@@ -62,6 +69,10 @@ def cmd_train(args: argparse.Namespace) -> int:
     else:
         overrides = list(args.set or [])
         if args.seed is not None:
+            given = [t for t in overrides if sets_key(parse_override(t), "seed")]
+            if given:
+                raise ConfigError(f"--seed {args.seed} and --set {show(given[0])}: both set seed; "
+                                  "give one")
             overrides.append(f"seed={args.seed}")
         config = load_config(args.config or "paper", overrides)
         run_dir = check_out(_default_out(config) if args.out is None else args.out, "--out",
@@ -263,6 +274,10 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from arm_reach.io import check_out
     from arm_reach.report import report
 
+    if args.workers is not None and args.backend == "ray":
+        raise ValueError("--workers: local processes only; on --backend ray the cluster's "
+                         "CPUs decide how many members run at once")
+    args.workers = 2 if args.workers is None else args.workers
     check_workers(args.workers)  # before the configs are read
     todo = members(args.config, args.seeds, [c.strip() for c in args.conditions.split(",")],
                    args.set or [], args.first_seed)
@@ -314,14 +329,11 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
-    from arm_reach.io import check_out, is_run_dir
+    from arm_reach.io import check_out
     from arm_reach.report import comparison_dir, report
     out = check_out(comparison_dir(args.comparison), "OUT_DIR", folder=True)  # results.md
     if args.figures is not None:
         check_out(args.figures, "--figures", folder=True)
-        if is_run_dir(Path(args.figures)):
-            raise ValueError(f"--figures: {args.figures} is a run directory; the figures would "
-                             "lie among its files: give another folder")
     print(f"report: {report(out, figures=args.figures)}")
     return 0
 
@@ -405,7 +417,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "6..11, to replicate a result on new seeds")
     c.add_argument("--conditions", default="baseline,simplification",
                    help="comma-separated (default: baseline,simplification)")
-    c.add_argument("--workers", type=int, default=2,
+    c.add_argument("--workers", type=int, default=None,
                    help="local processes at once (default 2); with --lockstep, the number of "
                    "lockstep groups, one process each")
     c.add_argument("--backend", choices=["local", "ray"], default="local",

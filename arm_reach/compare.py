@@ -17,7 +17,7 @@ from concurrent.futures import FIRST_COMPLETED, BrokenExecutor, ProcessPoolExecu
 from dataclasses import dataclass
 from pathlib import Path
 
-from arm_reach.config import Config, ConfigError, load_config, parse_override
+from arm_reach.config import Config, ConfigError, load_config, parse_override, sets_key
 from arm_reach.errors import TrainingDiverged, WorkerLost
 from arm_reach.io import drop_unbegun, is_run_dir
 
@@ -43,9 +43,9 @@ MAX_WORKERS = 1024  # processes on one machine; more is a typo (and overflows a 
 
 
 def check_workers(workers: int) -> None:
-    if not 1 <= workers <= MAX_WORKERS:
+    if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= MAX_WORKERS:
         raise ValueError(f"--workers: must be 1..{MAX_WORKERS} (processes on this machine, "
-                         f"one a core), got {workers}")
+                         f"one a core), got {workers!r}")
 
 
 def members(config_source: str | Path, seeds: int, conditions: list[str],
@@ -66,7 +66,7 @@ def members(config_source: str | Path, seeds: int, conditions: list[str],
         override = parse_override(text)
         for key, flag in (("seed", "--first-seed and --seeds"),
                           ("curriculum.condition", "--conditions")):
-            if _sets(override, key):
+            if sets_key(override, key):
                 given = text.partition("=")[0].strip()
                 what = key if given == key else f"{given} (it sets {key})"
                 raise ValueError(f"--set {what}: compare sets {key} for each member; use "
@@ -75,19 +75,6 @@ def members(config_source: str | Path, seeds: int, conditions: list[str],
                                                                f"curriculum.condition={c}",
                                                                f"seed={s}"]))
             for c in conditions for s in range(first_seed, first_seed + seeds)]
-
-
-def _sets(override: dict, key: str) -> bool:
-    """Whether an override (`parse_override`'s) sets the dotted key, or replaces the mapping
-    that holds it (`--set 'curriculum={condition: baseline}'`)."""
-    node: object = override
-    for part in key.split("."):
-        if not isinstance(node, dict):
-            return True
-        if part not in node:
-            return False
-        node = node[part]
-    return True
 
 
 def check_not_in_a_run(out: Path) -> None:
@@ -356,6 +343,7 @@ def compare(todo: list[Member], out: Path, workers: int = 2, backend: str = "loc
     """Run every member that is not finished; returns the wall seconds it took. With
     `lockstep`, the members train in `workers` lockstep groups (one batched agent each); with
     one worker, in this process."""
+    out = Path(out)
     if lockstep and backend != "local":
         raise ValueError("--lockstep runs on this machine: use it with --backend local")
     if backend not in ("local", "ray"):

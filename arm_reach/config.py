@@ -545,6 +545,40 @@ def parse_override(text: str) -> dict:
     return out
 
 
+def sets_key(override: dict, key: str) -> bool:
+    """Whether an override (`parse_override`'s) sets the dotted key, or replaces the mapping
+    that holds it (`--set 'curriculum={condition: baseline}'`)."""
+    node: object = override
+    for part in key.split("."):
+        if not isinstance(node, dict):
+            return True
+        if part not in node:
+            return False
+        node = node[part]
+    return True
+
+
+def _leaves(override: dict, prefix: str = "") -> list[str]:
+    """The dotted keys an override sets: {"agent": {"tau": 1}} -> ["agent.tau"]."""
+    return [leaf for k, v in override.items()
+            for leaf in (_leaves(v, f"{prefix}{k}.") if isinstance(v, dict) and v
+                         else [f"{prefix}{k}"])]
+
+
+def _check_set_once(texts: list[str], sets: list[dict]) -> None:
+    """Refuse two overrides of one key (or of a key and the mapping that holds it), where the
+    last would win without a word."""
+    seen: dict[str, str] = {}
+    for text, override in zip(texts, sets):
+        for leaf in _leaves(override):
+            for other, before in seen.items():
+                if leaf == other or leaf.startswith(f"{other}.") or other.startswith(f"{leaf}."):
+                    both = min(leaf, other, key=len)
+                    raise ConfigError(f"--set {show(before)} and --set {show(text)}: both set "
+                                      f"{both}; give each key once")
+        seen.update(dict.fromkeys(_leaves(override), text))
+
+
 def load_config(source: str | Path | dict | None = None, overrides: list[str] = ()) -> Config:
     """Build a checked `Config` from a YAML path / packaged name / dict, then `--set` overrides."""
     overrides = overrides if isinstance(overrides, str) else list(overrides or ())  # (once)
@@ -552,6 +586,11 @@ def load_config(source: str | Path | dict | None = None, overrides: list[str] = 
         raise TypeError(f"overrides: a list of 'key.sub=value' strings, got "
                         f"{type(overrides).__name__} {show(overrides)}")
     sets = [parse_override(text) for text in overrides]  # first: a --set split by the shell
+    for text, override in zip(overrides, sets):
+        if "base" in override:
+            raise ConfigError(f"--set {show(text)}: base names the config a YAML file builds "
+                              "on; give that config itself, as CONFIG (e.g. `train quick`)")
+    _check_set_once(overrides, sets)
     if source is None:                                   # would else be read as the config
         data: dict = {}
     elif isinstance(source, dict):
@@ -577,6 +616,16 @@ def checked(config: Any, prefix: str = "") -> Any:
     YAML is: an equal one, or a `ConfigError` naming the key (`prefix`, e.g. "env.", leads
     it)."""
     return _build(type(config), to_dict(config), prefix)
+
+
+def checked_config(config: Any) -> Config:
+    """A whole run's `Config` handed to the library (`train`, `compare`'s members), checked as
+    `load_config` checks one: a `TypeError` for anything else, a `ConfigError` naming a key
+    out of range (a `dataclasses.replace` is not checked when it is made)."""
+    if not isinstance(config, Config):
+        raise TypeError(f"config: a Config (arm_reach.load_config), got {type(config).__name__}"
+                        f"{f' {show(config)}' if isinstance(config, str | Path) else ''}")
+    return checked(config)
 
 
 def to_dict(config: Any) -> dict:

@@ -177,9 +177,10 @@ def check_out(path: Path | str, flag: str, folder: bool = False,
         raise ValueError(f"{flag}: {path} ends in '/', the name of a folder; give the path "
                          "of a file")
     path = Path(path)
-    if path.is_symlink() and not path.exists():
-        raise ValueError(f"{flag}: {path} is a link to {os.readlink(path)}, which does not "
-                         "exist; remove the link, or give another path")
+    for p in (path, *path.parents):  # (a link in a parent would fail only at the write)
+        if p.is_symlink() and not p.exists():
+            raise ValueError(f"{flag}: {p} is a link to {os.readlink(p)}, which does not exist "
+                             "(or leads back to itself); remove the link, or give another path")
     if path.exists() and not path.is_file() and not path.is_dir():
         raise ValueError(f"{flag}: {path} is not a regular file or folder (a device, FIFO or "
                          "socket); writing would replace it: give another path")

@@ -15,7 +15,7 @@ import numpy as np
 
 from arm_reach.io import EPISODE_COLUMNS as RUN_EPISODES
 from arm_reach.io import STORY_COLUMNS as RUN_STORIES
-from arm_reach.io import atomic_write_text, check_out, read_csv
+from arm_reach.io import atomic_write_text, check_out, is_run_dir, read_csv
 
 FIGURES = ("figure4_target_size.png", "figure5_train_success.png", "figure6_test_success.png",
            "figure7_cum_steps.png", "figure8_reliability.png", "figure9_solved.png")
@@ -277,7 +277,14 @@ def _check_rows(run: dict, config) -> None:
     # (episodes.csv is written before stories.csv: a kill between them leaves the next
     # story's episodes there, which a resume drops)
     counts = Counter(int(e["story"]) for e in run["episodes"])
+    cum = 0
     for r, n in zip(run["stories"], numbers):
+        cum += int(r["steps"])
+        if int(r["cum_steps"]) != cum or int(r["steps"]) < int(r["episodes"]):
+            raise ValueError(f"{d}/stories.csv: story {n} has {r['steps']} steps in "
+                             f"{r['episodes']} episodes and cum_steps {r['cum_steps']}, where "
+                             f"its stories' steps sum to {cum} and each episode takes at least "
+                             "one: the file is damaged")
         if counts[n] != int(r["episodes"]):
             raise ValueError(f"{d}/episodes.csv: holds {counts[n]} episodes of story {n}, but "
                              f"stories.csv counts {r['episodes']}; rows were removed "
@@ -362,6 +369,18 @@ def _per_story(runs: dict) -> list[str]:
     return [*lines, ""]
 
 
+HEADING = "# Comparison"  # results.md's first line: what `report` may replace
+
+
+def _is_report(path: Path) -> bool:
+    """Whether `path` begins as a report `report` wrote (a file of the user's is kept)."""
+    try:
+        with open(path, encoding="utf-8", errors="replace") as f:
+            return f.readline().rstrip("\n") == HEADING
+    except OSError:
+        return False
+
+
 def load_comparison(out: Path) -> dict:
     """`load_runs`, refused as the report refuses them (`check_runs`): damaged logs, or runs of
     two configs."""
@@ -376,9 +395,15 @@ def report(out: Path, figures: Path | None = None, story_for_fig4: int = 1,
     `out` (the figures in `figures` if given)."""
     out = Path(out)
     figures = Path(figures) if figures else out
+    if figures != out and is_run_dir(figures):
+        raise ValueError(f"--figures: {figures} is a run directory; the figures would lie among "
+                         "its files: give another folder")
     runs = load_runs(out)
     rules = _rules(check_runs(runs).story)  # every run's config read: a damaged one stops here
     check_out(out / "results.md", "results.md")  # before any figure is replaced
+    if (out / "results.md").is_file() and not _is_report(out / "results.md"):
+        raise ValueError(f"results.md: {out / 'results.md'} is not a report (it does not begin "
+                         f"{HEADING!r}); writing would replace it: move it, and run again")
     for name in FIGURES:
         check_out(figures / name, "--figures")
     rng = np.random.default_rng(seed)
@@ -417,7 +442,7 @@ def report(out: Path, figures: Path | None = None, story_for_fig4: int = 1,
             f"| {_fmt_ci(unsolved.mean(), *bootstrap_ci(unsolved, rng), 1)} "
             f"| {_fmt_ci(_nanmean(rel), *bootstrap_ci(rel, rng), 2)} "
             f"| {_fmt_ci(wall.mean(), *bootstrap_ci(wall, rng), 1)} |")
-    text = ["# Comparison", "", f"Runs in `{out}`; {rules}. Mean over seeds with a 95 % "
+    text = [HEADING, "", f"Runs in `{out}`; {rules}. Mean over seeds with a 95 % "
             f"bootstrap interval ({RESAMPLES:,} resamples of the seeds), at story {n_st}, the "
             "last story that every run has finished. Unsolved stories count with the steps they "
             "ran to their cap; reliability is the success rate of a solved story's fine-tune "

@@ -124,6 +124,7 @@ def case(tmp_path):
     (src / "d.yaml").mkdir()
     os.mkfifo(src / "fifo.json")
     (src / "dangling").symlink_to(tmp_path / "nowhere")
+    (src / "loop").symlink_to(src / "loop")
     (src / "min.xml").write_text('<mujoco><worldbody><body name="a"><geom size="0.1"/></body>'
                                  "</worldbody></mujoco>")
     # a comparison whose one finished run has lost its rows
@@ -177,6 +178,8 @@ CASES = [  # (argv, exit code, what the message must name)
      "--workers: must be 1..1024"),
     (["compare", "smoke", "--first-seed", "9223372036854775807", "--seeds", "2", "--out",
       "{tmp}/cmp"], 2, "--first-seed: must be 0..9,223,372,036,854,775,806 with --seeds 2"),
+    (["compare", "smoke", "--backend", "ray", "--workers", "4", "--out", "{tmp}/cmp"], 2,
+     "--workers: local processes only; on --backend ray the cluster's CPUs decide"),
     (["compare", "smoke", "--conditions", "easy", "--out", "{tmp}/cmp"], 2,
      "--conditions: allowed are ['baseline', 'simplification'], each at most once, got "
      "['easy']"),
@@ -423,6 +426,17 @@ CASES = [  # (argv, exit code, what the message must name)
      "400]'"),
     (["train", "smoke", "--set", "agent.hidden=[16,", "16]", "--out", "{tmp}/run"], 2,
      "unrecognized arguments: 16] (the end of a --set value split at a space? quote it"),
+    # a key set twice, where the last would win without a word
+    (["layout", "smoke", "--set", "layout.train.azimuths=4", "--set", "layout.train.azimuths=6"],
+     2, "--set 'layout.train.azimuths=4' and --set 'layout.train.azimuths=6': both set "
+     "layout.train.azimuths; give each key once"),
+    (["train", "smoke", "--out", "{tmp}/run", "--set", "agent={{hidden: [8]}}", "--set",
+      "agent.hidden=[4]"], 2, "both set agent.hidden; give each key once"),
+    (["train", "smoke", "--out", "{tmp}/run", "--seed", "5", "--set", "seed=3"], 2,
+     "--seed 5 and --set 'seed=3': both set seed; give one"),
+    (["train", "smoke", "--out", "{tmp}/run", "--set", "base=quick"], 2,
+     "--set 'base=quick': base names the config a YAML file builds on; give that config "
+     "itself, as CONFIG"),
     (["train", "smoke", "--out", "{tmp}/run", "--set", "story.count="], 2,
      "--set 'story.count=': an empty value; give a value (null for none, where the key "
      "allows it)"),
@@ -435,6 +449,11 @@ CASES = [  # (argv, exit code, what the message must name)
      "fifo.json is not a regular file or folder (a device, FIFO or socket)"),
     (["train", "smoke", "--out", "{in}/dangling"], 2,
      "--out: {in}/dangling is a link to {tmp}/nowhere, which does not exist"),
+    (["layout", "smoke", "--out", "{in}/dangling/t.png"], 2,  # before the layout, not after
+     "--out: {in}/dangling is a link to {tmp}/nowhere, which does not exist"),
+    (["layout", "smoke", "--out", "{in}/loop/t.png"], 2,
+     "--out: {in}/loop is a link to {in}/loop, which does not exist (or leads back to itself)"),
+    (["compare", "smoke", "--out", "{in}/loop/cmp"], 2, "--out: {in}/loop is a link to"),
     (["report", "{in}/finished_empty", "--figures", "{in}/lost_checkpoint"], 2,
      "--figures: {in}/lost_checkpoint is a run directory"),
     # video input said as input even where OpenGL is missing (the tests run without it)

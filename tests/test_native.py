@@ -189,6 +189,29 @@ def test_no_compiler_is_one_clear_error(monkeypatch, tmp_path, cc, cache):
         assert "(x.c:2:10: fatal error: math.h: No such file)" in str(e.value)
 
 
+@pytest.mark.parametrize("damage", ["empty", "cut short", "another library"])
+def test_a_damaged_build_in_the_cache_is_built_again(monkeypatch, tmp_path, damage):
+    """A build cut short (a full disk, a kill before another tool's rename) or a library not
+    ours at the cache's name is built again, not an error on every run after."""
+    import subprocess
+    monkeypatch.setenv("ARM_REACH_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setattr(native_mod, "_lib", None)
+    command = native_mod._compiler()
+    so = native_mod.cached_build(command, native_mod._flags(command))
+    so.parent.mkdir(parents=True)
+    if damage == "another library":  # loads, but lacks the kernel's functions
+        (tmp_path / "other.c").write_text("int other(void) { return 1; }\n")
+        subprocess.run([*command, "-shared", "-fPIC", str(tmp_path / "other.c"), "-o", str(so)],
+                       check=True)
+    else:
+        so.write_bytes(b"" if damage == "empty" else b"\x7fELF\x02\x01\x01")
+    before = so.read_bytes()
+    agent = DDPG(8, 2, AgentConfig(hidden=(16,), update="native"), seed=0)
+    c, _ = agent.update(Batch(*(x[0] for x in _batch(np.random.default_rng(0), 1, 8, 2)[:5])))
+    assert np.isfinite(c).all() and c[0] != 0 and so.read_bytes() != before
+    assert [p.name for p in so.parent.iterdir()] == [so.name]  # built in place, nothing beside
+
+
 def test_train_without_a_compiler_fails_before_any_work(monkeypatch, tmp_path, capsys):
     from arm_reach.cli import main
     monkeypatch.setattr(native_mod, "_lib", None)

@@ -2,6 +2,7 @@
 can be worked out from the rows below."""
 
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -70,6 +71,40 @@ def test_the_table_is_taken_at_the_last_story_every_run_reached(comparison, tmp_
         pixels = matplotlib.image.imread(png)
         assert pixels.ndim == 3 and len(np.unique(pixels.reshape(-1, pixels.shape[-1]),
                                                   axis=0)) > 10, png.name  # drawn, not blank
+
+
+def test_a_report_replaces_its_own_results_md_only(comparison, tmp_path):
+    """An earlier report is replaced; notes of the user's at that name are kept, and nothing
+    is drawn; figures into a run directory are refused before any is drawn."""
+    first = report(comparison, figures=tmp_path / "fig").read_text()
+    assert report(comparison, figures=tmp_path / "fig").read_text() == first
+    (comparison / "results.md").write_text("my notes on these runs\n")
+    with pytest.raises(ValueError, match=re.escape(
+            f"results.md: {comparison / 'results.md'} is not a report (it does not begin "
+            "'# Comparison'); writing would replace it")):
+        report(comparison, figures=tmp_path / "fig2")
+    assert (comparison / "results.md").read_text() == "my notes on these runs\n"
+    assert not (tmp_path / "fig2").exists()
+    (comparison / "results.md").unlink()
+    run = comparison / "baseline_seed0"
+    with pytest.raises(ValueError, match=f"--figures: {re.escape(str(run))} is a run directory"):
+        report(comparison, figures=run)
+    assert not list(run.glob("*.png"))
+
+
+@pytest.mark.parametrize("column, value", [("cum_steps", 0), ("cum_steps", 250),
+                                           ("steps", 0)])
+def test_rows_whose_steps_do_not_add_up_are_refused(comparison, column, value):
+    """No run writes them (its cum_steps are its steps summed, and an episode is at least one
+    step); a ratio over them would be inf or wrong, so the file is called damaged."""
+    from arm_reach.io import read_csv
+    path = comparison / "baseline_seed0" / "stories.csv"
+    rows = read_csv(path)
+    rows[1][column] = value
+    write_csv(path, list(rows[0]), rows)
+    with pytest.raises(ValueError, match=re.escape(f"{path}: story 2 has ")):
+        report(comparison)
+    assert not (comparison / "results.md").exists()
 
 
 def test_median_run_is_the_lower_middle_by_test_success(comparison):

@@ -392,6 +392,36 @@ def test_yaml_merge_keys_work_and_a_key_given_twice_does_not():
         assert load_config(read_yaml(dump_config(config))) == config
 
 
+def test_overrides_of_one_mapping_merge_and_one_key_twice_is_refused():
+    from arm_reach.config import ConfigError
+    config = load_config("smoke", ["agent={hidden: [8], tau: 0.5}", "agent.gamma=0.9"])
+    assert (config.agent.hidden, config.agent.tau, config.agent.gamma) == ((8,), 0.5, 0.9)
+    assert config.agent.batch_size == SMOKE.agent.batch_size  # the rest of agent as it was
+    for twice in (["seed=1", "seed=2"], ["agent.tau=0.1", "agent={tau: 0.2}"],
+                  ["layout.train={azimuths: 4}", "layout.train.azimuths=6"],
+                  ["layout={train: {azimuths: 4}}", "layout.train=null"]):
+        with pytest.raises(ConfigError, match="give each key once"):
+            load_config("smoke", twice)
+
+
+def test_train_checks_a_config_made_in_code_before_anything_is_written(tmp_path):
+    """`dataclasses.replace` makes a config unchecked: `train` checks it as `load_config`
+    does, and takes a path as a string too."""
+    import dataclasses
+
+    from arm_reach.config import ConfigError, RecordingConfig
+    with pytest.raises(TypeError, match="config: a Config .*, got str 'smoke'"):
+        train("smoke", tmp_path / "a")
+    bad = [(dataclasses.replace(SMOKE, seed=-1), "seed: "),
+           (dataclasses.replace(SMOKE, torch_threads=0), "torch_threads: "),
+           (dataclasses.replace(SMOKE, recording=RecordingConfig(stories=(1,), every=0)),
+            "recording.every: ")]
+    for config, key in bad:
+        with pytest.raises(ConfigError, match=f"^{re.escape(key)}"):
+            train(config, str(tmp_path / "a"))
+    assert not (tmp_path / "a").exists()
+
+
 def test_config_files_and_dicts_as_a_researcher_writes_them(tmp_path):
     from arm_reach.config import ConfigError
     (tmp_path / "empty.yaml").write_text("# nothing yet\n")

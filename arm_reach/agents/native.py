@@ -36,11 +36,15 @@ _lib: ctypes.CDLL | None = None
 
 
 def _cpu() -> str:
+    """What a -march=native build depends on: the machine, and its CPU's features (x86's
+    `flags`; ARM's `Features` and its part numbers, as ARM has no `flags` line)."""
+    keys = ("flags", "Features", "CPU implementer", "CPU part")
     try:
-        text = Path("/proc/cpuinfo").read_text()
-        return next((ln for ln in text.splitlines() if ln.startswith("flags")), "")
+        lines = Path("/proc/cpuinfo").read_text().splitlines()
     except OSError:
-        return platform.processor()
+        return f"{platform.machine()} {platform.processor()}"
+    firsts = {k: next((ln for ln in lines if ln.split(":")[0].strip() == k), "") for k in keys}
+    return "\n".join([platform.machine(), *firsts.values()])
 
 
 def _compiler() -> list[str]:
@@ -78,50 +82,85 @@ def library() -> ctypes.CDLL:
         return _lib
     command = _compiler()
     flags = _flags(command)
-    cc = " ".join(command)  # for the cache key and the messages
-    src = SOURCE.read_bytes()
-    key = hashlib.sha256(b"\0".join([src, " ".join(flags).encode(), cc.encode(),
-                                     _cpu().encode()])).hexdigest()[:16]
+    cc = " ".join(command)  # for the messages
+    so = cached_build(command, flags)
+    cache = so.parent
+    if not so.is_file():
+        _build(command, flags, cache, so)
+    try:
+        lib = _load(so)
+    except (OSError, AttributeError):  # a damaged build in the cache (cut short, or not ours)
+        try:
+            so.unlink()
+        except OSError as e:
+            raise NativeBuildError(f"agent.update: native: its cached build {so} cannot be "
+                                   f"loaded, nor removed ({e.strerror}); remove it, or set "
+                                   "ARM_REACH_CACHE to another folder") from None
+        _build(command, flags, cache, so)
+        try:
+            lib = _load(so)
+        except (OSError, AttributeError) as e:
+            raise NativeBuildError(f"agent.update: native: {cc} built {so}, which cannot be "
+                                   f"loaded ({e}); use agent.update: torch") from None
+    _lib = lib
+    return lib
+
+
+def cached_build(command: list[str], flags: list[str]) -> Path:
+    """Where the build for this compiler, these flags, this source and this CPU is kept."""
+    key = hashlib.sha256(b"\0".join([SOURCE.read_bytes(), " ".join(flags).encode(),
+                                     " ".join(command).encode(), _cpu().encode()]))
     cache = Path(os.path.expanduser(os.environ.get("ARM_REACH_CACHE", "").strip()
                                     or "~/.cache/arm-reach"))  # empty: unset
-    so = cache / f"native-{key}.so"
-    if not so.is_file():
-        try:
-            cache.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(dir=cache, suffix=".so")
-        except OSError as e:
-            raise NativeBuildError(f"agent.update: native: cannot write its build to {cache} "
-                                   f"({e.strerror}); set ARM_REACH_CACHE to a writable folder"
-                                   ) from None
-        os.close(fd)
-        try:
-            out = subprocess.run([*command, *flags, str(SOURCE), "-o", tmp, "-lm"],
-                                 capture_output=True, text=True)
-            if out.returncode != 0:  # its first error line (a compiler prints many)
-                lines = [ln.strip() for ln in out.stderr.splitlines() if ln.strip()]
-                said = next((ln for ln in lines if "error" in ln.lower()),
-                            lines[0] if lines else "it printed nothing")
-                raise NativeBuildError(f"agent.update: native: {cc} failed to build {SOURCE.name}"
-                                       f" ({said}); use agent.update: torch, or set CC to a "
-                                       "working C compiler")
-            os.replace(tmp, so)
-        except OSError as e:  # the compiler named by CC does not exist
-            raise NativeBuildError(f"agent.update: native: cannot run {cc} ({e.strerror}); "
-                                   "use agent.update: torch without a C compiler") from None
-        finally:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
+    return cache / f"native-{key.hexdigest()[:16]}.so"
+
+
+def _build(command: list[str], flags: list[str], cache: Path, so: Path) -> None:
+    """Compile the kernel to `so` (atomically: a build cut short leaves no file there)."""
+    cc = " ".join(command)
+    try:
+        cache.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=cache, suffix=".so")
+    except OSError as e:
+        raise NativeBuildError(f"agent.update: native: cannot write its build to {cache} "
+                               f"({e.strerror}); set ARM_REACH_CACHE to a writable folder"
+                               ) from None
+    os.close(fd)
+    try:
+        out = subprocess.run([*command, *flags, str(SOURCE), "-o", tmp, "-lm"],
+                             capture_output=True, text=True)
+        if out.returncode != 0:  # its first error line (a compiler prints many)
+            lines = [ln.strip() for ln in out.stderr.splitlines() if ln.strip()]
+            said = next((ln for ln in lines if "error" in ln.lower()),
+                        lines[0] if lines else "it printed nothing")
+            raise NativeBuildError(f"agent.update: native: {cc} failed to build {SOURCE.name}"
+                                   f" ({said}); use agent.update: torch, or set CC to a "
+                                   "working C compiler")
+        os.replace(tmp, so)
+    except OSError as e:  # the compiler named by CC does not exist
+        raise NativeBuildError(f"agent.update: native: cannot run {cc} ({e.strerror}); "
+                               "use agent.update: torch without a C compiler") from None
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def _load(so: Path) -> ctypes.CDLL:
+    """The built kernel, its functions typed."""
     lib = ctypes.CDLL(str(so))
-    f = lib.arm_reach_ddpg_update
+    try:
+        f, w = lib.arm_reach_ddpg_update, lib.arm_reach_ddpg_workspace
+    except AttributeError:  # not our build: unloaded, or a new build at its name would not be
+        import _ctypes
+        _ctypes.dlclose(lib._handle)
+        raise
     vp = ctypes.c_void_p  # addresses passed as ints: the cheapest conversion ctypes has
     f.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_int, vp, vp, vp, vp, vp, vp, vp, vp, vp,
                   vp, vp, ctypes.c_float, ctypes.c_float, ctypes.c_float, ctypes.c_float, vp,
                   vp, vp]
     f.restype = ctypes.c_int
-    w = lib.arm_reach_ddpg_workspace
     w.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p]
     w.restype = ctypes.c_size_t
-    _lib = lib
     return lib
 
 

@@ -14,7 +14,7 @@ import torch
 
 from arm_reach.agents import DDPG
 from arm_reach.agents.ddpg import check_device
-from arm_reach.config import Config
+from arm_reach.config import Config, checked_config
 from arm_reach.env import make_env
 from arm_reach.errors import unstable_said
 from arm_reach.io import drop_unbegun
@@ -45,6 +45,7 @@ def run_lockstep(members: list[tuple[Config, Path, bool]],
     """Train (or resume) every (config, run_dir, resume) member in lockstep; `on_finish(i)`
     when member i is done (or stopped: `stop()` true at one of its story boundaries),
     `on_story(i, row)` after each of its stories."""
+    members = [(checked_config(c), Path(d), r) for c, d, r in members]
     configs = [c for c, _, _ in members]
     torch.set_num_threads(configs[0].torch_threads)
     made = [Path(d) for _, d, _ in members if not Path(d).exists()]

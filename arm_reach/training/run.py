@@ -41,6 +41,7 @@ from arm_reach.config import (
     Config,
     ConfigError,
     MachineLacks,
+    checked_config,
     describe,
     differences,
     dump_config,
@@ -282,8 +283,9 @@ def train(config: Config, run_dir: Path, resume: bool = False,
     `stop()` is true at a story boundary, the run stops there, resumable."""
     if engine not in ENGINES:
         raise ValueError(f"engine: allowed are {list(ENGINES)}, got {engine!r}")
-    if resume and (Path(run_dir) / "agent.pt").exists() and _finished(Path(run_dir), config):
-        return Path(run_dir)  # nothing to build: a C compiler or memory it needs is not asked
+    config, run_dir = checked_config(config), Path(run_dir)
+    if resume and (run_dir / "agent.pt").exists() and _finished(run_dir, config):
+        return run_dir  # nothing to build: a C compiler or memory it needs is not asked
     torch.set_num_threads(config.torch_threads)
     check_update(config.agent)
     check_memory(config)
