@@ -276,7 +276,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
     if args.workers is not None and args.backend == "ray":
         raise ValueError("--workers: local processes only; on --backend ray the cluster's "
-                         "CPUs decide how many members run at once")
+                         "CPUs decide how many members run at once: drop --workers (`ray start "
+                         "--num-cpus N` sets a node's)")
     args.workers = 2 if args.workers is None else args.workers
     check_workers(args.workers)  # before the configs are read
     todo = members(args.config, args.seeds, [c.strip() for c in args.conditions.split(",")],

@@ -7,8 +7,10 @@ Rerunning the same comparison skips finished members and resumes killed ones.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import logging
 import multiprocessing as mp
+import operator
 import os
 import time
 import zipfile
@@ -17,7 +19,14 @@ from concurrent.futures import FIRST_COMPLETED, BrokenExecutor, ProcessPoolExecu
 from dataclasses import dataclass
 from pathlib import Path
 
-from arm_reach.config import Config, ConfigError, load_config, parse_override, sets_key
+from arm_reach.config import (
+    Config,
+    ConfigError,
+    checked_config,
+    load_config,
+    parse_override,
+    sets_key,
+)
 from arm_reach.errors import TrainingDiverged, WorkerLost
 from arm_reach.io import drop_unbegun, is_run_dir
 
@@ -43,7 +52,11 @@ MAX_WORKERS = 1024  # processes on one machine; more is a typo (and overflows a 
 
 
 def check_workers(workers: int) -> None:
-    if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= MAX_WORKERS:
+    try:  # (an int or a numpy integer, not a bool)
+        count = None if isinstance(workers, bool) else operator.index(workers)
+    except TypeError:
+        count = None
+    if count is None or not 1 <= count <= MAX_WORKERS:
         raise ValueError(f"--workers: must be 1..{MAX_WORKERS} (processes on this machine, "
                          f"one a core), got {workers!r}")
 
@@ -356,7 +369,10 @@ def compare(todo: list[Member], out: Path, workers: int = 2, backend: str = "loc
         from arm_reach.distributed import check_ray, cluster_address
         check_ray()  # before anything is written
         cluster_address(address)  # (run_ray resolves it again, naming where it came from)
+    from arm_reach.report import check_results_md
     check_not_in_a_run(out)
+    check_results_md(out)  # the report at the end would replace it
+    todo = [dataclasses.replace(m, config=checked_config(m.config)) for m in todo]
     check_existing(todo, out)
     left = [m for m in todo if m.status(out) != "done"]
     if left:

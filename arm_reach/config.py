@@ -559,10 +559,10 @@ def sets_key(override: dict, key: str) -> bool:
 
 
 def _leaves(override: dict, prefix: str = "") -> list[str]:
-    """The dotted keys an override sets: {"agent": {"tau": 1}} -> ["agent.tau"]."""
+    """The dotted keys an override sets: {"agent": {"tau": 1}} -> ["agent.tau"] (an empty
+    mapping sets none: merged, it changes nothing)."""
     return [leaf for k, v in override.items()
-            for leaf in (_leaves(v, f"{prefix}{k}.") if isinstance(v, dict) and v
-                         else [f"{prefix}{k}"])]
+            for leaf in (_leaves(v, f"{prefix}{k}.") if isinstance(v, dict) else [f"{prefix}{k}"])]
 
 
 def _check_set_once(texts: list[str], sets: list[dict]) -> None:

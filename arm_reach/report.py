@@ -372,6 +372,15 @@ def _per_story(runs: dict) -> list[str]:
 HEADING = "# Comparison"  # results.md's first line: what `report` may replace
 
 
+def check_results_md(out: Path) -> None:
+    """Refuse, before any work, a results.md in `out` that `report` did not write: it would be
+    replaced by the report."""
+    path = Path(out) / "results.md"
+    if path.is_file() and not _is_report(path):
+        raise ValueError(f"results.md: {path} is not a report (it does not begin {HEADING!r}); "
+                         "writing would replace it: move it, and run again")
+
+
 def _is_report(path: Path) -> bool:
     """Whether `path` begins as a report `report` wrote (a file of the user's is kept)."""
     try:
@@ -401,9 +410,7 @@ def report(out: Path, figures: Path | None = None, story_for_fig4: int = 1,
     runs = load_runs(out)
     rules = _rules(check_runs(runs).story)  # every run's config read: a damaged one stops here
     check_out(out / "results.md", "results.md")  # before any figure is replaced
-    if (out / "results.md").is_file() and not _is_report(out / "results.md"):
-        raise ValueError(f"results.md: {out / 'results.md'} is not a report (it does not begin "
-                         f"{HEADING!r}); writing would replace it: move it, and run again")
+    check_results_md(out)
     for name in FIGURES:
         check_out(figures / name, "--figures")
     rng = np.random.default_rng(seed)

@@ -29,6 +29,7 @@ import torch  # noqa: E402
 from same_run import compare_runs  # noqa: E402
 
 from arm_reach.compare import members, run_group  # noqa: E402
+from arm_reach.config import parse_override, sets_key  # noqa: E402
 from arm_reach.io import read_csv  # noqa: E402
 from arm_reach.training.run import train  # noqa: E402
 
@@ -67,7 +68,10 @@ def main() -> None:
     ap.add_argument("--report", action="store_true", help="compare the runs in OUT, train none")
     args = ap.parse_args()
     seeds = [int(s) for s in args.seeds.split(",")]
-    over = ["story.count=1", f"story.max_steps={args.steps}", *args.set]
+    own = {"story.count": "1", "story.max_steps": str(args.steps)}  # unless --set gives them
+    given = [parse_override(t) for t in args.set]
+    over = [f"{k}={v}" for k, v in own.items() if not any(sets_key(g, k) for g in given)]
+    over += args.set
     todo = [m for m in members(args.config, max(seeds) + 1, args.conditions.split(","), over)
             if m.config.seed in seeds]
     if not args.report:

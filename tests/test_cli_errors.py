@@ -125,6 +125,8 @@ def case(tmp_path):
     os.mkfifo(src / "fifo.json")
     (src / "dangling").symlink_to(tmp_path / "nowhere")
     (src / "loop").symlink_to(src / "loop")
+    (src / "notes").mkdir()
+    (src / "notes" / "results.md").write_text("my notes on these runs\n")
     (src / "min.xml").write_text('<mujoco><worldbody><body name="a"><geom size="0.1"/></body>'
                                  "</worldbody></mujoco>")
     # a comparison whose one finished run has lost its rows
@@ -454,6 +456,8 @@ CASES = [  # (argv, exit code, what the message must name)
     (["layout", "smoke", "--out", "{in}/loop/t.png"], 2,
      "--out: {in}/loop is a link to {in}/loop, which does not exist (or leads back to itself)"),
     (["compare", "smoke", "--out", "{in}/loop/cmp"], 2, "--out: {in}/loop is a link to"),
+    (["compare", "smoke", "--out", "{in}/notes"], 2,  # refused before the training, not after
+     "results.md: {in}/notes/results.md is not a report (it does not begin '# Comparison')"),
     (["report", "{in}/finished_empty", "--figures", "{in}/lost_checkpoint"], 2,
      "--figures: {in}/lost_checkpoint is a run directory"),
     # video input said as input even where OpenGL is missing (the tests run without it)

@@ -146,6 +146,17 @@ def test_compare_resumes_a_killed_member(tmp_path):
     assert_same_agent(run / "agent.pt", ref / "agent.pt")
 
 
+def test_workers_are_a_count_as_an_int_or_a_numpy_integer():
+    import numpy as np
+
+    from arm_reach.compare import check_workers
+    for ok in (1, np.int64(2), 1024):
+        check_workers(ok)
+    for bad in (0, 1025, True, 2.0, "2", None):
+        with pytest.raises(ValueError, match=re.escape("--workers: must be 1..1024")):
+            check_workers(bad)
+
+
 def test_members_refuse_a_bad_override():
     """(The CLI's bad arguments to `compare` are among test_cli_errors' cases.)"""
     with pytest.raises(ConfigError, match=re.escape("agent.bogus: unknown key")):

@@ -571,6 +571,26 @@ def test_an_evaluation_replaces_an_earlier_one_but_no_other_file(finished, tmp_p
     assert out.read_text() == earlier
 
 
+def test_a_run_whose_mjcf_was_moved_says_where_to_put_it_back(tmp_path, capsys):
+    """A run's config.yaml names its MJCF file; a resume needs it there (a finished run does
+    not)."""
+    (tmp_path / "then").mkdir()
+    shutil.copy(data_dir("assets") / "arm_2dof.xml", tmp_path / "then" / "arm.xml")
+    run = train(load_config("smoke", [f"env.arm={tmp_path / 'then' / 'arm.xml'}",
+                                      "story.count=1", "story.max_episodes=2"]), tmp_path / "run")
+    (tmp_path / "then").rename(tmp_path / "now")  # moved, the run copied elsewhere
+    (run / "agent.pt").unlink()  # as if killed after its last checkpoint
+    code, err = run_cli(capsys, "train", "--resume", run)
+    assert code == 2
+    one_line(err, f"{run / 'config.yaml'}: env.arm: MJCF file not found: "
+             f"{tmp_path / 'then' / 'arm.xml'}; the run was trained on that file: put it, or "
+             "a link to it, back at that path to go on with the run")
+    (tmp_path / "then").symlink_to(tmp_path / "now")
+    code, err = run_cli(capsys, "train", "--resume", run)
+    assert code == 0, err
+    assert (run / "agent.pt").is_file()
+
+
 def test_an_agent_whose_mjcf_was_moved_is_opened_with_arm_and_the_same_model_only(
         finished, tmp_path, capsys, monkeypatch):
     moved = tmp_path / "now" / "arm.xml"

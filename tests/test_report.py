@@ -65,12 +65,16 @@ def test_the_table_is_taken_at_the_last_story_every_run_reached(comparison, tmp_
     assert "| 1 | 0/2, 100, - | 2/2, 50, 0.80 |" in text
     assert "| 3 | 1/1, 500, 0.10 | - |" in text
     assert "`baseline_seed1` 3" in text and "`simplification_seed0` 2" in text
+    import matplotlib.colors
     import matplotlib.image
+
+    from arm_reach.report import COLORS
     for n in range(4, 10):
         (png,) = (tmp_path / "fig").glob(f"figure{n}_*.png")
-        pixels = matplotlib.image.imread(png)
-        assert pixels.ndim == 3 and len(np.unique(pixels.reshape(-1, pixels.shape[-1]),
-                                                  axis=0)) > 10, png.name  # drawn, not blank
+        rgb = matplotlib.image.imread(png)[..., :3]
+        for condition, color in COLORS.items():  # each condition's line drawn in its colour
+            near = np.abs(rgb - matplotlib.colors.to_rgb(color)).max(axis=-1) < 0.02
+            assert near.sum() > 20, (png.name, condition)  # (a marker or more)
 
 
 def test_a_report_replaces_its_own_results_md_only(comparison, tmp_path):
@@ -92,15 +96,15 @@ def test_a_report_replaces_its_own_results_md_only(comparison, tmp_path):
     assert not list(run.glob("*.png"))
 
 
-@pytest.mark.parametrize("column, value", [("cum_steps", 0), ("cum_steps", 250),
-                                           ("steps", 0)])
-def test_rows_whose_steps_do_not_add_up_are_refused(comparison, column, value):
+@pytest.mark.parametrize("changes", [{"cum_steps": 0}, {"cum_steps": 250},
+                                     {"steps": 0, "cum_steps": 100}])  # (a sum still right)
+def test_rows_whose_steps_do_not_add_up_are_refused(comparison, changes):
     """No run writes them (its cum_steps are its steps summed, and an episode is at least one
     step); a ratio over them would be inf or wrong, so the file is called damaged."""
     from arm_reach.io import read_csv
     path = comparison / "baseline_seed0" / "stories.csv"
     rows = read_csv(path)
-    rows[1][column] = value
+    rows[1].update(changes)
     write_csv(path, list(rows[0]), rows)
     with pytest.raises(ValueError, match=re.escape(f"{path}: story 2 has ")):
         report(comparison)

@@ -396,6 +396,7 @@ def test_overrides_of_one_mapping_merge_and_one_key_twice_is_refused():
     from arm_reach.config import ConfigError
     config = load_config("smoke", ["agent={hidden: [8], tau: 0.5}", "agent.gamma=0.9"])
     assert (config.agent.hidden, config.agent.tau, config.agent.gamma) == ((8,), 0.5, 0.9)
+    assert load_config("smoke", ["agent={}", "agent.tau=0.5"]).agent.tau == 0.5  # {}: no key
     assert config.agent.batch_size == SMOKE.agent.batch_size  # the rest of agent as it was
     for twice in (["seed=1", "seed=2"], ["agent.tau=0.1", "agent={tau: 0.2}"],
                   ["layout.train={azimuths: 4}", "layout.train.azimuths=6"],

@@ -91,7 +91,7 @@ def library() -> ctypes.CDLL:
         lib = _load(so)
     except (OSError, AttributeError):  # a damaged build in the cache (cut short, or not ours)
         try:
-            so.unlink()
+            so.unlink(missing_ok=True)  # (another process may have removed it first)
         except OSError as e:
             raise NativeBuildError(f"agent.update: native: its cached build {so} cannot be "
                                    f"loaded, nor removed ({e.strerror}); remove it, or set "
@@ -101,7 +101,9 @@ def library() -> ctypes.CDLL:
             lib = _load(so)
         except (OSError, AttributeError) as e:
             raise NativeBuildError(f"agent.update: native: {cc} built {so}, which cannot be "
-                                   f"loaded ({e}); use agent.update: torch") from None
+                                   f"loaded ({e}); set ARM_REACH_CACHE to another folder (one "
+                                   "that allows running programs), or use agent.update: torch"
+                                   ) from None
     _lib = lib
     return lib
 

@@ -70,7 +70,7 @@ from arm_reach.io import (
     write_csv,
 )
 from arm_reach.memory import MemoryBank, ReplayMemory
-from arm_reach.resources import physical_memory
+from arm_reach.resources import physical_memory, resolve_arm
 from arm_reach.training.batched import drive_batched
 from arm_reach.training.evaluation import Evaluator
 from arm_reach.training.recording import save_traces
@@ -286,6 +286,13 @@ def train(config: Config, run_dir: Path, resume: bool = False,
     config, run_dir = checked_config(config), Path(run_dir)
     if resume and (run_dir / "agent.pt").exists() and _finished(run_dir, config):
         return run_dir  # nothing to build: a C compiler or memory it needs is not asked
+    if resume:
+        try:
+            resolve_arm(config.env.arm)
+        except FileNotFoundError as e:  # moved since (a run copied off a cluster)
+            raise FileNotFoundError(f"{run_dir / 'config.yaml'}: {e}; the run was trained on "
+                                    "that file: put it, or a link to it, back at that path "
+                                    "to go on with the run") from None
     torch.set_num_threads(config.torch_threads)
     check_update(config.agent)
     check_memory(config)
