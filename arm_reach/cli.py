@@ -420,7 +420,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="comma-separated (default: baseline,simplification)")
     c.add_argument("--workers", type=int, default=None,
                    help="local processes at once (default 2); with --lockstep, the number of "
-                   "lockstep groups, one process each")
+                   "lockstep groups, one process each; not with --backend ray, whose cluster's "
+                   "CPUs decide")
     c.add_argument("--backend", choices=["local", "ray"], default="local",
                    help="local processes (default) or an existing Ray cluster")
     c.add_argument("--address", help="Ray cluster address HOST:PORT (default: RAY_ADDRESS; "
