@@ -60,6 +60,10 @@ def cmd_train(args: argparse.Namespace) -> int:
             raise ValueError("--resume continues the run in RUN_DIR with its own config.yaml; "
                              "drop CONFIG, --seed, --set and --out")
         run_dir = Path(args.resume)
+        if args.arm is not None:
+            from arm_reach.training.run import move_arm
+            check_out(run_dir, "--resume", folder=True)  # (config.yaml is rewritten)
+            move_arm(run_dir, args.arm)
         config = load_run_config(run_dir)
         if (run_dir / "agent.pt").is_file():  # a finished run is only read: its logs whole
             from arm_reach.report import check_run
@@ -67,6 +71,9 @@ def cmd_train(args: argparse.Namespace) -> int:
         else:
             check_out(run_dir, "--resume", folder=True)
     else:
+        if args.arm is not None:
+            raise ValueError("--arm: only with --resume (a run it names trained on an MJCF file "
+                             "moved since); a new run takes --set env.arm=MJCF")
         overrides = list(args.set or [])
         if args.seed is not None:
             given = [t for t in overrides if sets_key(parse_override(t), "seed")]
@@ -392,6 +399,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override a config value, e.g. --set agent.hidden=[400] (repeatable)")
     t.add_argument("--resume", metavar="RUN_DIR",
                    help="continue a killed run from its last story checkpoint")
+    t.add_argument("--arm", metavar="MJCF", help="with --resume: the MJCF file the run was "
+                   "trained on, moved since (it must compile to the same model; config.yaml's "
+                   "env.arm is rewritten to it)")
     t.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     t.set_defaults(func=cmd_train)
 

@@ -571,24 +571,49 @@ def test_an_evaluation_replaces_an_earlier_one_but_no_other_file(finished, tmp_p
     assert out.read_text() == earlier
 
 
-def test_a_run_whose_mjcf_was_moved_says_where_to_put_it_back(tmp_path, capsys):
-    """A run's config.yaml names its MJCF file; a resume needs it there (a finished run does
-    not)."""
+def test_a_run_whose_mjcf_was_moved_resumes_with_arm_and_the_same_model_only(tmp_path, capsys):
+    """A run's config.yaml names its MJCF file (a run copied off a cluster: the file lies
+    elsewhere now). A resume says where it was; `--arm` names where it is, accepted if it
+    compiles to the model the checkpoint was trained on."""
+    import yaml
     (tmp_path / "then").mkdir()
     shutil.copy(data_dir("assets") / "arm_2dof.xml", tmp_path / "then" / "arm.xml")
     run = train(load_config("smoke", [f"env.arm={tmp_path / 'then' / 'arm.xml'}",
-                                      "story.count=1", "story.max_episodes=2"]), tmp_path / "run")
+                                      "story.count=2", "story.max_episodes=2"]), tmp_path / "run")
     (tmp_path / "then").rename(tmp_path / "now")  # moved, the run copied elsewhere
+    now = tmp_path / "now" / "arm.xml"
     (run / "agent.pt").unlink()  # as if killed after its last checkpoint
+    before = (run / "config.yaml").read_text()
     code, err = run_cli(capsys, "train", "--resume", run)
     assert code == 2
     one_line(err, f"{run / 'config.yaml'}: env.arm: MJCF file not found: "
              f"{tmp_path / 'then' / 'arm.xml'}; the run was trained on that file: put it, or "
-             "a link to it, back at that path to go on with the run")
-    (tmp_path / "then").symlink_to(tmp_path / "now")
-    code, err = run_cli(capsys, "train", "--resume", run)
+             "a link to it, back at that path, or name where it is now with --arm")
+    edited = tmp_path / "edited.xml"
+    edited.write_text(now.read_text().replace('kp="', 'kp="2', 1))
+    for argv, needle in [
+            (["--resume", run, "--arm", edited], f"--arm: {edited} is not the model the run was "
+             "trained on: its compiled model differs"),
+            (["--resume", run, "--arm", tmp_path / "none.xml"], "--arm: env.arm: MJCF file not "
+             "found"),
+            (["smoke", "--out", tmp_path / "new", "--arm", now], "--arm: only with --resume")]:
+        code, err = run_cli(capsys, "train", *argv)
+        assert code == 2
+        one_line(err, needle)
+        assert (run / "config.yaml").read_text() == before and not (tmp_path / "new").exists()
+    code, err = run_cli(capsys, "train", "--resume", run, "--arm", now)
     assert code == 0, err
+    assert yaml.safe_load((run / "config.yaml").read_text())["env"]["arm"] == str(now)
     assert (run / "agent.pt").is_file()
+    code, err = run_cli(capsys, "train", "--resume", run, "--arm", now)
+    assert code == 2
+    one_line(err, "is finished, so there is nothing to resume; `evaluate` and `video` take --arm")
+    # the agent files written before the move name the old path: --arm for them too
+    story = run / "checkpoints" / "story_0001.pt"
+    code, err = run_cli(capsys, "evaluate", story, "--out", tmp_path / "e.json")
+    assert code == 2
+    code, err = run_cli(capsys, "evaluate", story, "--out", tmp_path / "e.json", "--arm", now)
+    assert code == 0, err
 
 
 def test_an_agent_whose_mjcf_was_moved_is_opened_with_arm_and_the_same_model_only(

@@ -56,7 +56,7 @@ def open_agent(path: Path, arm: str | None = None) -> tuple[DDPG, Config, ArmPhy
     error of the agent file."""
     from arm_reach.training.rundir import check_agent_of_run
     agent, config, model = read_agent(path)
-    check_agent_of_run(path, config)
+    check_agent_of_run(path, config, frozenset() if arm is None else frozenset({"env.arm"}))
     if arm is not None:
         if not isinstance(model, dict) or "digest" not in model:
             raise ValueError(f"--arm: {path} holds no digest of the model it was trained on "

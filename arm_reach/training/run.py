@@ -18,6 +18,7 @@ progress lines, the figures, `recording.stories` and `arm-reach video --story`.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 import math
@@ -70,7 +71,7 @@ from arm_reach.io import (
     write_csv,
 )
 from arm_reach.memory import MemoryBank, ReplayMemory
-from arm_reach.resources import physical_memory, resolve_arm
+from arm_reach.resources import arm_key, asset_names, physical_memory, resolve_arm
 from arm_reach.training.batched import drive_batched
 from arm_reach.training.evaluation import Evaluator
 from arm_reach.training.recording import save_traces
@@ -213,11 +214,59 @@ def _kept(run_dir: Path, state: dict) -> tuple[list[dict], list[dict]]:
     return episodes, stories
 
 
-def _check_trained_with(run_dir: Path, state: dict, config: Config) -> None:
+def _same_model(then: object, now: dict) -> bool:
+    """Whether a file's `model` entry (`then`) names the model `now`, under the same MuJoCo."""
+    return isinstance(then, dict) and (then.get("mujoco"), then.get("digest")) == (
+        now["mujoco"], now["digest"])
+
+
+def move_arm(run_dir: Path, arm: str) -> None:
+    """Point the run in `run_dir` at its MJCF file moved to `arm` (a run copied off a
+    cluster): accepted only if `arm` compiles to the model its last checkpoint was trained
+    on, under the same MuJoCo version; config.yaml's env.arm is then rewritten (atomically),
+    and the resume goes on as from the old place. (The agent files written before keep the
+    old path: `evaluate` and `video` take --arm for them.)"""
+    run_dir = Path(run_dir)
+    config = load_run_config(run_dir)
+    if config.env.arm in asset_names():
+        raise ConfigError(f"--arm: the run in {run_dir} was trained on the packaged arm "
+                          f"{config.env.arm!r}, which does not move; drop --arm")
+    ckpt = run_dir / "checkpoint.pt"
+    if (run_dir / "agent.pt").is_file():
+        raise ConfigError(f"--arm: the run in {run_dir} is finished, so there is nothing to "
+                          "resume; `evaluate` and `video` take --arm for its agent files")
+    if not ckpt.is_file():
+        raise ConfigError(f"--arm: {run_dir} has no checkpoint yet (no story finished), so "
+                          "there is no model to check the file against; train anew with --set "
+                          f"env.arm={arm}")
+    state = load_torch(ckpt, "a resume checkpoint")  # (on the CPU: only its digest is read)
+    then = state.get("model") if isinstance(state, dict) else None
+    if not isinstance(then, dict) or "digest" not in then:
+        raise ConfigError(f"--arm: {ckpt} holds no digest of the model it was trained on "
+                          "(written before arm-reach kept one), so another arm file cannot be "
+                          f"checked against it; put the MJCF back at {config.env.arm}")
+    new = arm_key(arm)
+    try:
+        now = model_digest(new)
+    except (FileNotFoundError, ValueError) as e:
+        raise ConfigError(f"--arm: {e}") from None
+    if not _same_model(then, now):
+        why = (f"its compiled model differs (digest {then['digest']} there, {now['digest']} "
+               "here)" if then.get("mujoco") == now["mujoco"] else
+               f"{ckpt} was written under MuJoCo {then.get('mujoco')}, this is "
+               f"{now['mujoco']}, so whether it is cannot be checked")
+        raise ConfigError(f"--arm: {arm} is not the model the run was trained on: {why}; give "
+                          "--arm the MJCF file it was trained on")
+    moved = dataclasses.replace(config, env=dataclasses.replace(config.env, arm=new))
+    atomic_write_text(run_dir / "config.yaml", dump_config(moved))
+
+
+def _check_trained_with(run_dir: Path, state: dict, config: Config, model: dict) -> None:
     """Refuse to resume with a config other than the one the run was trained with up to its
     checkpoint: config.yaml edited since. That config is in the checkpoint, or (written before
     checkpoints held it) in the agent file of that story. story.count may change: the stories
-    keep their order, and a count below the stories done is refused later."""
+    keep their order, and a count below the stories done is refused later; env.arm may name
+    another file (`train --resume --arm`) if it compiles to the model the checkpoint names."""
     where = run_dir / "checkpoint.pt"
     data = state
     if not isinstance(state.get("config"), dict):
@@ -231,7 +280,9 @@ def _check_trained_with(run_dir: Path, state: dict, config: Config) -> None:
         trained = run_config(data["config"])
     except ConfigError as e:
         raise ConfigError(f"{where}: the config it holds: {e}") from None
-    changed = {k: v for k, v in differences(trained, config).items() if k != "story.count"}
+    moved = _same_model(state.get("model"), model)
+    changed = {k: v for k, v in differences(trained, config).items()
+               if k != "story.count" and not (k == "env.arm" and moved)}
     if changed:
         raise ConfigError(f"{run_dir}/config.yaml differs from the config the run was trained "
                           f"with, which {where} holds ({describe(changed)}; 'there' is the "
@@ -291,8 +342,8 @@ def train(config: Config, run_dir: Path, resume: bool = False,
             resolve_arm(config.env.arm)
         except FileNotFoundError as e:  # moved since (a run copied off a cluster)
             raise FileNotFoundError(f"{run_dir / 'config.yaml'}: {e}; the run was trained on "
-                                    "that file: put it, or a link to it, back at that path "
-                                    "to go on with the run") from None
+                                    "that file: put it, or a link to it, back at that path, "
+                                    "or name where it is now with --arm") from None
     torch.set_num_threads(config.torch_threads)
     check_update(config.agent)
     check_memory(config)
@@ -380,7 +431,7 @@ def _stories(learner: Learner, run_dir: Path, resume: bool,
             if isinstance(story, bool) or not isinstance(story, int) or story < 0:
                 raise ValueError(f"{ckpt}: not a resume checkpoint (no story number); it is "
                                  "written by train at each story's end")
-            _check_trained_with(run_dir, state, config)
+            _check_trained_with(run_dir, state, config, model)
             check_model(ckpt, state.get("model"), model, config.env.arm,
                         f"this run was trained on up to {ckpt}", "resuming would mix two "
                         "physics")

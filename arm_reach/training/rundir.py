@@ -39,10 +39,12 @@ def _not_a_run(d: Path) -> str:
 HOW_RUN = {"agent.update", "agent.compile", "agent.device", "torch_threads"}
 
 
-def check_agent_of_run(agent_file: Path, agent_config: Config) -> None:
+def check_agent_of_run(agent_file: Path, agent_config: Config,
+                       ignore: frozenset[str] = frozenset()) -> None:
     """An agent file in a run directory (RUN/agent.pt, RUN/checkpoints/story_K.pt) holds the
     config of that run, or it is one error: an agent copied in from another run, or another
-    arm, is not that run's."""
+    arm, is not that run's. Keys in `ignore` may differ (env.arm, where `--arm` names the
+    moved MJCF file and its model digest is checked instead)."""
     agent_file = Path(agent_file)
     run_dir = agent_file.parent.parent if agent_file.parent.name == "checkpoints" else (
         agent_file.parent if agent_file.name == "agent.pt" else None)
@@ -50,7 +52,7 @@ def check_agent_of_run(agent_file: Path, agent_config: Config) -> None:
             (run_dir / f).is_file() for f in ("stories.csv", "checkpoint.pt")):
         return  # not a run's folder: an agent kept beside a config of the user's
     changed = {k: v for k, v in differences(agent_config, load_run_config(run_dir)).items()
-               if k not in HOW_RUN | {"story.count"}}  # (a count a resume may extend)
+               if k not in HOW_RUN | {"story.count"} | ignore}  # (a count a resume may extend)
     if changed:
         raise ValueError(f"{agent_file}: not the agent of the run in {run_dir}: its config "
                          f"differs from the run's config.yaml ({describe(changed)}; 'there' is "
