@@ -60,11 +60,10 @@ def cmd_train(args: argparse.Namespace) -> int:
             raise ValueError("--resume continues the run in RUN_DIR with its own config.yaml; "
                              "drop CONFIG, --seed, --set and --out")
         run_dir = Path(args.resume)
-        if args.arm is not None:
-            from arm_reach.training.run import move_arm
-            check_out(run_dir, "--resume", folder=True)  # (config.yaml is rewritten)
-            move_arm(run_dir, args.arm)
         config = load_run_config(run_dir)
+        if args.arm is not None:  # (config.yaml is rewritten once the resume's checks pass)
+            from arm_reach.training.run import moved_arm
+            config = moved_arm(run_dir, config, args.arm)
         if (run_dir / "agent.pt").is_file():  # a finished run is only read: its logs whole
             from arm_reach.report import check_run
             check_run(run_dir, config)

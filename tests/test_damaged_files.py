@@ -574,37 +574,58 @@ def test_an_evaluation_replaces_an_earlier_one_but_no_other_file(finished, tmp_p
 def test_a_run_whose_mjcf_was_moved_resumes_with_arm_and_the_same_model_only(tmp_path, capsys):
     """A run's config.yaml names its MJCF file (a run copied off a cluster: the file lies
     elsewhere now). A resume says where it was; `--arm` names where it is, accepted if it
-    compiles to the model the checkpoint was trained on."""
+    compiles to the model the checkpoint was trained on; nothing is changed if refused."""
     import yaml
     (tmp_path / "then").mkdir()
     shutil.copy(data_dir("assets") / "arm_2dof.xml", tmp_path / "then" / "arm.xml")
-    run = train(load_config("smoke", [f"env.arm={tmp_path / 'then' / 'arm.xml'}",
-                                      "story.count=2", "story.max_episodes=2"]), tmp_path / "run")
+    config = load_config("smoke", [f"env.arm={tmp_path / 'then' / 'arm.xml'}", "story.count=3",
+                                   "story.max_episodes=2"])
+    done = []
+    run = train(config, tmp_path / "run", on_story=done.append, stop=lambda: len(done) >= 2)
+    assert len(read_csv(run / "stories.csv")) == 2 and not (run / "agent.pt").exists()
     (tmp_path / "then").rename(tmp_path / "now")  # moved, the run copied elsewhere
     now = tmp_path / "now" / "arm.xml"
-    (run / "agent.pt").unlink()  # as if killed after its last checkpoint
     before = (run / "config.yaml").read_text()
     code, err = run_cli(capsys, "train", "--resume", run)
     assert code == 2
     one_line(err, f"{run / 'config.yaml'}: env.arm: MJCF file not found: "
              f"{tmp_path / 'then' / 'arm.xml'}; the run was trained on that file: put it, or "
-             "a link to it, back at that path, or name where it is now with --arm")
+             "a link to it, back at that path", "train --resume RUN --arm MJCF")
     edited = tmp_path / "edited.xml"
     edited.write_text(now.read_text().replace('kp="', 'kp="2', 1))
+    member = Path(shutil.copytree(run, tmp_path / "cmp" / "simplification_seed0"))
+    no_digest, other_mujoco = (Path(shutil.copytree(run, tmp_path / n)) for n in ("nd", "om"))
+    for d, change in ((no_digest, lambda s: s.pop("model")),
+                      (other_mujoco, lambda s: s["model"].update(mujoco="0.0.1"))):
+        state = torch.load(d / "checkpoint.pt", weights_only=False)
+        change(state)
+        torch.save(state, d / "checkpoint.pt")
     for argv, needle in [
             (["--resume", run, "--arm", edited], f"--arm: {edited} is not the model the run was "
-             "trained on: its compiled model differs"),
+             "trained on (its compiled model differs"),
             (["--resume", run, "--arm", tmp_path / "none.xml"], "--arm: env.arm: MJCF file not "
              "found"),
-            (["smoke", "--out", tmp_path / "new", "--arm", now], "--arm: only with --resume")]:
+            (["smoke", "--out", tmp_path / "new", "--arm", now], "--arm: only with --resume"),
+            (["--resume", member, "--arm", now], "is a comparison's member"),
+            (["--resume", no_digest, "--arm", now], "holds no digest of the model"),
+            (["--resume", other_mujoco, "--arm", now], "was written under MuJoCo 0.0.1")]:
         code, err = run_cli(capsys, "train", *argv)
         assert code == 2
         one_line(err, needle)
-        assert (run / "config.yaml").read_text() == before and not (tmp_path / "new").exists()
+    # without a digest to check it by, a config.yaml edited by hand is refused as before
+    (no_digest / "config.yaml").write_text(before.replace(str(tmp_path / "then"),
+                                                          str(tmp_path / "now")))
+    code, err = run_cli(capsys, "train", "--resume", no_digest)
+    assert code == 2
+    one_line(err, "differs from the config the run was trained with")
+    for d in (run, member, other_mujoco):
+        assert (d / "config.yaml").read_text() == before and not (tmp_path / "new").exists()
     code, err = run_cli(capsys, "train", "--resume", run, "--arm", now)
     assert code == 0, err
-    assert yaml.safe_load((run / "config.yaml").read_text())["env"]["arm"] == str(now)
-    assert (run / "agent.pt").is_file()
+    assert len(read_csv(run / "stories.csv")) == 3 and (run / "agent.pt").is_file()
+    moved = yaml.safe_load(before)
+    moved["env"]["arm"] = str(now)
+    assert yaml.safe_load((run / "config.yaml").read_text()) == moved  # only env.arm changed
     code, err = run_cli(capsys, "train", "--resume", run, "--arm", now)
     assert code == 2
     one_line(err, "is finished, so there is nothing to resume; `evaluate` and `video` take --arm")
@@ -612,6 +633,8 @@ def test_a_run_whose_mjcf_was_moved_resumes_with_arm_and_the_same_model_only(tmp
     story = run / "checkpoints" / "story_0001.pt"
     code, err = run_cli(capsys, "evaluate", story, "--out", tmp_path / "e.json")
     assert code == 2
+    one_line(err, f"written while the run's MJCF file was at {tmp_path / 'then' / 'arm.xml'}",
+             f"give --arm {now}")
     code, err = run_cli(capsys, "evaluate", story, "--out", tmp_path / "e.json", "--arm", now)
     assert code == 0, err
 

@@ -220,45 +220,49 @@ def _same_model(then: object, now: dict) -> bool:
         now["mujoco"], now["digest"])
 
 
-def move_arm(run_dir: Path, arm: str) -> None:
-    """Point the run in `run_dir` at its MJCF file moved to `arm` (a run copied off a
-    cluster): accepted only if `arm` compiles to the model its last checkpoint was trained
-    on, under the same MuJoCo version; config.yaml's env.arm is then rewritten (atomically),
-    and the resume goes on as from the old place. (The agent files written before keep the
-    old path: `evaluate` and `video` take --arm for them.)"""
+def moved_arm(run_dir: Path, config: Config, arm: str) -> Config:
+    """The config of the run in `run_dir` (`config`, its config.yaml's) with its MJCF file
+    moved to `arm` (a run copied off a cluster), for `train(..., resume=True)`, which then
+    rewrites config.yaml: refused unless `arm` compiles to the model its last checkpoint was
+    trained on, under the same MuJoCo version (a run with no checkpoint keeps nothing to check
+    it against: it starts anew on `arm`). The agent files written before keep the old path:
+    `evaluate` and `video` take --arm for them."""
+    from arm_reach.report import run_name
     run_dir = Path(run_dir)
-    config = load_run_config(run_dir)
     if config.env.arm in asset_names():
         raise ConfigError(f"--arm: the run in {run_dir} was trained on the packaged arm "
                           f"{config.env.arm!r}, which does not move; drop --arm")
-    ckpt = run_dir / "checkpoint.pt"
     if (run_dir / "agent.pt").is_file():
         raise ConfigError(f"--arm: the run in {run_dir} is finished, so there is nothing to "
                           "resume; `evaluate` and `video` take --arm for its agent files")
-    if not ckpt.is_file():
-        raise ConfigError(f"--arm: {run_dir} has no checkpoint yet (no story finished), so "
-                          "there is no model to check the file against; train anew with --set "
-                          f"env.arm={arm}")
-    state = load_torch(ckpt, "a resume checkpoint")  # (on the CPU: only its digest is read)
-    then = state.get("model") if isinstance(state, dict) else None
-    if not isinstance(then, dict) or "digest" not in then:
-        raise ConfigError(f"--arm: {ckpt} holds no digest of the model it was trained on "
-                          "(written before arm-reach kept one), so another arm file cannot be "
-                          f"checked against it; put the MJCF back at {config.env.arm}")
+    if run_name(run_dir.name):
+        raise ConfigError(f"--arm: {run_dir} is a comparison's member, whose config.yaml must "
+                          "name the file its other members name: put the MJCF file, or a link "
+                          f"to it, back at {config.env.arm}")
     new = arm_key(arm)
     try:
         now = model_digest(new)
     except (FileNotFoundError, ValueError) as e:
         raise ConfigError(f"--arm: {e}") from None
-    if not _same_model(then, now):
-        why = (f"its compiled model differs (digest {then['digest']} there, {now['digest']} "
-               "here)" if then.get("mujoco") == now["mujoco"] else
-               f"{ckpt} was written under MuJoCo {then.get('mujoco')}, this is "
-               f"{now['mujoco']}, so whether it is cannot be checked")
-        raise ConfigError(f"--arm: {arm} is not the model the run was trained on: {why}; give "
-                          "--arm the MJCF file it was trained on")
-    moved = dataclasses.replace(config, env=dataclasses.replace(config.env, arm=new))
-    atomic_write_text(run_dir / "config.yaml", dump_config(moved))
+    ckpt = run_dir / "checkpoint.pt"
+    if ckpt.is_file():
+        state = load_torch(ckpt, "a resume checkpoint")  # (on the CPU: only its digest is read)
+        then = state.get("model") if isinstance(state, dict) else None
+        if not isinstance(then, dict) or "digest" not in then:
+            raise ConfigError(f"--arm: {ckpt} holds no digest of the model it was trained on "
+                              "(written before arm-reach kept one), so another arm file cannot "
+                              f"be checked against it; put the MJCF back at {config.env.arm}")
+        if then.get("mujoco") != now["mujoco"]:
+            raise ConfigError(f"--arm: {ckpt} was written under MuJoCo {then.get('mujoco')}, "
+                              f"this is {now['mujoco']}, so whether {arm} is its model cannot "
+                              f"be checked; resume under MuJoCo {then.get('mujoco')}, or put "
+                              f"the MJCF back at {config.env.arm}")
+        if then["digest"] != now["digest"]:
+            raise ConfigError(f"--arm: {arm} is not the model the run was trained on (its "
+                              f"compiled model differs: digest {then['digest']} there, "
+                              f"{now['digest']} here); give --arm the MJCF file it was trained "
+                              "on")
+    return dataclasses.replace(config, env=dataclasses.replace(config.env, arm=new))
 
 
 def _check_trained_with(run_dir: Path, state: dict, config: Config, model: dict) -> None:
@@ -342,8 +346,10 @@ def train(config: Config, run_dir: Path, resume: bool = False,
             resolve_arm(config.env.arm)
         except FileNotFoundError as e:  # moved since (a run copied off a cluster)
             raise FileNotFoundError(f"{run_dir / 'config.yaml'}: {e}; the run was trained on "
-                                    "that file: put it, or a link to it, back at that path, "
-                                    "or name where it is now with --arm") from None
+                                    "that file: put it, or a link to it, back at that path "
+                                    "(or, for a run of its own, not a comparison's member, "
+                                    "name where it is now: train --resume RUN --arm MJCF)"
+                                    ) from None
     torch.set_num_threads(config.torch_threads)
     check_update(config.agent)
     check_memory(config)
@@ -375,7 +381,8 @@ def run_member(learner: Learner, run_dir: Path, resume: bool = False,
 def _finished(run_dir: Path, config: Config) -> bool:
     """Whether the run to resume in `run_dir` has finished (its agent.pt loads); refuses a
     config other than the run's."""
-    changed = differences(load_run_config(run_dir), config)
+    changed = {k: v for k, v in differences(load_run_config(run_dir), config).items()
+               if k != "env.arm" or (run_dir / "agent.pt").exists()}  # (moved: `moved_arm`)
     if changed:
         raise ConfigError(f"{run_dir}/config.yaml differs from the config given to resume "
                           f"({describe(changed)})")
@@ -469,6 +476,9 @@ def _stories(learner: Learner, run_dir: Path, resume: bool,
                                  "checkpoint.pt back, or train a new run with --out")
         for p in drop_stale_temporaries(run_dir):  # a write that a kill cut short
             log.info("removed %s, left by a write that was cut short", p)
+        if load_run_config(run_dir).env.arm != config.env.arm:  # moved, and checked above
+            atomic_write_text(run_dir / "config.yaml", dump_config(config))
+            log.info("%s/config.yaml: env.arm is now %s", run_dir, config.env.arm)
         log.info("resuming %s at story %d", run_dir, start)
     else:
         model = model_digest(config.env.arm)

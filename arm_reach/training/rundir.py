@@ -53,6 +53,11 @@ def check_agent_of_run(agent_file: Path, agent_config: Config,
         return  # not a run's folder: an agent kept beside a config of the user's
     changed = {k: v for k, v in differences(agent_config, load_run_config(run_dir)).items()
                if k not in HOW_RUN | {"story.count"} | ignore}  # (a count a resume may extend)
+    then, now = changed.get("env.arm", ("", ""))
+    if set(changed) == {"env.arm"} and str(then).endswith(".xml") and str(now).endswith(".xml"):
+        # written before `train --resume --arm` moved the run's MJCF file
+        raise ValueError(f"{agent_file}: written while the run's MJCF file was at {then}; its "
+                         f"config.yaml names {now} now: give --arm {now}")
     if changed:
         raise ValueError(f"{agent_file}: not the agent of the run in {run_dir}: its config "
                          f"differs from the run's config.yaml ({describe(changed)}; 'there' is "
