@@ -61,14 +61,14 @@ def cmd_train(args: argparse.Namespace) -> int:
                              "drop CONFIG, --seed, --set and --out")
         run_dir = Path(args.resume)
         config = load_run_config(run_dir)
-        if args.arm is not None:  # (config.yaml is rewritten once the resume's checks pass)
-            from arm_reach.training.run import moved_arm
-            config = moved_arm(run_dir, config, args.arm)
         if (run_dir / "agent.pt").is_file():  # a finished run is only read: its logs whole
             from arm_reach.report import check_run
             check_run(run_dir, config)
         else:
             check_out(run_dir, "--resume", folder=True)
+        if args.arm is not None:  # (config.yaml is rewritten once the resume's checks pass)
+            from arm_reach.training.run import moved_arm
+            config = moved_arm(run_dir, config, args.arm)
     else:
         if args.arm is not None:
             raise ValueError("--arm: only with --resume (a run it names trained on an MJCF file "
@@ -137,7 +137,9 @@ def cmd_train(args: argparse.Namespace) -> int:
             raise type(e)(f"{e}; no story had finished, and {run_dir} was left as it was "
                           "found") from None
         raise
-    except KeyboardInterrupt as e:
+    except (KeyboardInterrupt, ImportError) as e:
+        if (e := _as_interrupt(e)) is None:
+            raise
         for b in bars:
             b.close()
         if (run_dir / "config.yaml").is_file():
@@ -540,6 +542,19 @@ def _in_a_run(filename) -> bool:
         return False
 
 
+def _as_interrupt(e: BaseException) -> KeyboardInterrupt | None:
+    """The Ctrl-C (or SIGTERM) behind `e`, if any: a Ctrl-C that lands while an extension
+    module is being imported (mujoco, torch) comes out as ImportError('initialization failed')
+    raised from it."""
+    seen: set[int] = set()
+    while e is not None and id(e) not in seen:
+        if isinstance(e, KeyboardInterrupt):
+            return e
+        seen.add(id(e))
+        e = e.__cause__ or e.__context__
+    return None
+
+
 def _stopped(e: KeyboardInterrupt) -> str:
     return "terminated (SIGTERM)" if isinstance(e, Terminated) else "interrupted"
 
@@ -569,6 +584,16 @@ def _sigterm_as_ctrl_c() -> Iterator[None]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    try:
+        return _main(argv)
+    except (KeyboardInterrupt, ImportError) as e:  # while the parser's imports ran
+        if (stop := _as_interrupt(e)) is None:
+            raise
+        print(f"{_stopped(stop)} before the command began; nothing to resume", file=sys.stderr)
+        return _stop_code(stop)
+
+
+def _main(argv: list[str] | None) -> int:
     parser = build_parser()
     try:
         args, extra = parser.parse_known_args(argv)
@@ -664,7 +689,9 @@ def main(argv: list[str] | None = None) -> int:
             raise
         print(f"arm-reach {args.command}: error: {e}", file=sys.stderr)  # mujoco's own check
         return 4
-    except KeyboardInterrupt as e:
+    except (KeyboardInterrupt, ImportError) as e:
+        if (e := _as_interrupt(e)) is None:
+            raise
         again = {"train": "before the run directory was made; nothing to resume",
                  "compare": "; finished runs are kept, and the same compare command again "
                             "resumes the others"}

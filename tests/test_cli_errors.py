@@ -1094,3 +1094,39 @@ def test_a_video_without_an_ffmpeg_that_runs_is_refused_before_any_rollout(tmp_p
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and said in err, err
     assert "Traceback" not in err and not out.exists()
+
+
+def test_ctrl_c_while_an_extension_module_imports_is_one_line(tmp_path, capsys, monkeypatch):
+    """A Ctrl-C that lands while mujoco or torch is being imported comes out of the import as
+    ImportError('initialization failed') raised from it; and one while the parser is built,
+    before any command's own handling. Each is the one line of a Ctrl-C, exit 130; an
+    ImportError of its own is not taken for one."""
+    import types
+
+    import arm_reach.cli as cli
+
+    def cut_short(*_):
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as e:
+            raise ImportError("initialization failed") from e
+
+    class Importing(types.ModuleType):
+        def __getattr__(self, name):
+            cut_short()
+
+    monkeypatch.setitem(sys.modules, "arm_reach.training.run", Importing("arm_reach.training.run"))
+    assert main(["train", "smoke", "--out", str(tmp_path / "run")]) == 130
+    assert capsys.readouterr().err == ("interrupted before the run directory was made; nothing "
+                                       "to resume\n")
+    assert not (tmp_path / "run").exists()
+    monkeypatch.setattr(cli, "build_parser", cut_short)
+    assert main(["train", "smoke"]) == 130
+    assert capsys.readouterr().err == "interrupted before the command began; nothing to resume\n"
+
+    def missing(*_):
+        raise ImportError("no module named 'mujoco'")
+
+    monkeypatch.setattr(cli, "build_parser", missing)
+    with pytest.raises(ImportError, match="no module named"):
+        main(["train", "smoke"])

@@ -2,6 +2,7 @@
 edited or cut short, output paths that would overwrite inputs, comparison folders with a bad
 member. Each is one line naming the file (and the field), exit code 2, and nothing lost."""
 
+import dataclasses
 import json
 import os
 import shutil
@@ -13,7 +14,7 @@ import torch
 from conftest import assert_same_agent
 
 from arm_reach.cli import main
-from arm_reach.config import load_config
+from arm_reach.config import ConfigError, load_config
 from arm_reach.io import atomic_write_text, read_csv, write_csv
 from arm_reach.resources import data_dir
 from arm_reach.training.run import train
@@ -571,7 +572,8 @@ def test_an_evaluation_replaces_an_earlier_one_but_no_other_file(finished, tmp_p
     assert out.read_text() == earlier
 
 
-def test_a_run_whose_mjcf_was_moved_resumes_with_arm_and_the_same_model_only(tmp_path, capsys):
+def test_a_run_whose_mjcf_was_moved_resumes_with_arm_and_the_same_model_only(tmp_path, capsys,
+                                                                             monkeypatch):
     """A run's config.yaml names its MJCF file (a run copied off a cluster: the file lies
     elsewhere now). A resume says where it was; `--arm` names where it is, accepted if it
     compiles to the model the checkpoint was trained on; nothing is changed if refused."""
@@ -594,32 +596,47 @@ def test_a_run_whose_mjcf_was_moved_resumes_with_arm_and_the_same_model_only(tmp
     edited = tmp_path / "edited.xml"
     edited.write_text(now.read_text().replace('kp="', 'kp="2', 1))
     member = Path(shutil.copytree(run, tmp_path / "cmp" / "simplification_seed0"))
-    no_digest, other_mujoco = (Path(shutil.copytree(run, tmp_path / n)) for n in ("nd", "om"))
+    no_digest, other_mujoco, no_ckpt = (Path(shutil.copytree(run, tmp_path / n))
+                                        for n in ("nd", "om", "nc"))
     for d, change in ((no_digest, lambda s: s.pop("model")),
                       (other_mujoco, lambda s: s["model"].update(mujoco="0.0.1"))):
         state = torch.load(d / "checkpoint.pt", weights_only=False)
         change(state)
         torch.save(state, d / "checkpoint.pt")
+    (no_ckpt / "checkpoint.pt").unlink()
     for argv, needle in [
             (["--resume", run, "--arm", edited], f"--arm: {edited} is not the model the run was "
              "trained on (its compiled model differs"),
             (["--resume", run, "--arm", tmp_path / "none.xml"], "--arm: env.arm: MJCF file not "
              "found"),
             (["smoke", "--out", tmp_path / "new", "--arm", now], "--arm: only with --resume"),
-            (["--resume", member, "--arm", now], "is a comparison's member"),
+            (["--resume", member, "--arm", now], "is named as a comparison's member"),
             (["--resume", no_digest, "--arm", now], "holds no digest of the model"),
-            (["--resume", other_mujoco, "--arm", now], "was written under MuJoCo 0.0.1")]:
+            (["--resume", other_mujoco, "--arm", now], "was written under MuJoCo 0.0.1"),
+            (["--resume", no_ckpt, "--arm", now], f"--arm: {no_ckpt} holds no checkpoint.pt "
+             f"(no story finished), so nothing shows that {now} is the model it was trained "
+             "on")]:
         code, err = run_cli(capsys, "train", *argv)
         assert code == 2
         one_line(err, needle)
+    monkeypatch.chdir(member)  # a member is known by its folder's name, `.` too
+    code, err = run_cli(capsys, "train", "--resume", ".", "--arm", now)
+    assert code == 2
+    one_line(err, "--arm: . is named as a comparison's member")
+    monkeypatch.chdir(tmp_path)
+    for d in (run, member, other_mujoco, no_digest, no_ckpt):
+        assert (d / "config.yaml").read_text() == before and not (tmp_path / "new").exists()
+    # in the library, another env.arm with no checkpoint to check it by is refused too
+    with pytest.raises(ConfigError, match="differs from the config given to resume"):
+        train(dataclasses.replace(config, env=dataclasses.replace(config.env, arm=str(now))),
+              no_ckpt, resume=True)
+    assert (no_ckpt / "config.yaml").read_text() == before
     # without a digest to check it by, a config.yaml edited by hand is refused as before
     (no_digest / "config.yaml").write_text(before.replace(str(tmp_path / "then"),
                                                           str(tmp_path / "now")))
     code, err = run_cli(capsys, "train", "--resume", no_digest)
     assert code == 2
     one_line(err, "differs from the config the run was trained with")
-    for d in (run, member, other_mujoco):
-        assert (d / "config.yaml").read_text() == before and not (tmp_path / "new").exists()
     code, err = run_cli(capsys, "train", "--resume", run, "--arm", now)
     assert code == 0, err
     assert len(read_csv(run / "stories.csv")) == 3 and (run / "agent.pt").is_file()

@@ -224,44 +224,45 @@ def moved_arm(run_dir: Path, config: Config, arm: str) -> Config:
     """The config of the run in `run_dir` (`config`, its config.yaml's) with its MJCF file
     moved to `arm` (a run copied off a cluster), for `train(..., resume=True)`, which then
     rewrites config.yaml: refused unless `arm` compiles to the model its last checkpoint was
-    trained on, under the same MuJoCo version (a run with no checkpoint keeps nothing to check
-    it against: it starts anew on `arm`). The agent files written before keep the old path:
-    `evaluate` and `video` take --arm for them."""
+    trained on, under the same MuJoCo version. The agent files written before keep the old
+    path: `evaluate` and `video` take --arm for them."""
     from arm_reach.report import run_name
-    run_dir = Path(run_dir)
     if config.env.arm in asset_names():
         raise ConfigError(f"--arm: the run in {run_dir} was trained on the packaged arm "
                           f"{config.env.arm!r}, which does not move; drop --arm")
     if (run_dir / "agent.pt").is_file():
         raise ConfigError(f"--arm: the run in {run_dir} is finished, so there is nothing to "
                           "resume; `evaluate` and `video` take --arm for its agent files")
-    if run_name(run_dir.name):
-        raise ConfigError(f"--arm: {run_dir} is a comparison's member, whose config.yaml must "
-                          "name the file its other members name: put the MJCF file, or a link "
-                          f"to it, back at {config.env.arm}")
+    if run_name(run_dir.resolve().name):  # (resolved: `--resume .` in a member's folder)
+        raise ConfigError(f"--arm: {run_dir} is named as a comparison's member, whose "
+                          "config.yaml must name the file its other members name: put the MJCF "
+                          f"file, or a link to it, back at {config.env.arm}")
+    ckpt = run_dir / "checkpoint.pt"
+    if not ckpt.is_file():
+        raise ConfigError(f"--arm: {run_dir} holds no checkpoint.pt (no story finished), so "
+                          f"nothing shows that {arm} is the model it was trained on: put the "
+                          f"MJCF back at {config.env.arm}, or train anew with --out")
     new = arm_key(arm)
     try:
         now = model_digest(new)
     except (FileNotFoundError, ValueError) as e:
         raise ConfigError(f"--arm: {e}") from None
-    ckpt = run_dir / "checkpoint.pt"
-    if ckpt.is_file():
-        state = load_torch(ckpt, "a resume checkpoint")  # (on the CPU: only its digest is read)
-        then = state.get("model") if isinstance(state, dict) else None
-        if not isinstance(then, dict) or "digest" not in then:
-            raise ConfigError(f"--arm: {ckpt} holds no digest of the model it was trained on "
-                              "(written before arm-reach kept one), so another arm file cannot "
-                              f"be checked against it; put the MJCF back at {config.env.arm}")
-        if then.get("mujoco") != now["mujoco"]:
-            raise ConfigError(f"--arm: {ckpt} was written under MuJoCo {then.get('mujoco')}, "
-                              f"this is {now['mujoco']}, so whether {arm} is its model cannot "
-                              f"be checked; resume under MuJoCo {then.get('mujoco')}, or put "
-                              f"the MJCF back at {config.env.arm}")
-        if then["digest"] != now["digest"]:
-            raise ConfigError(f"--arm: {arm} is not the model the run was trained on (its "
-                              f"compiled model differs: digest {then['digest']} there, "
-                              f"{now['digest']} here); give --arm the MJCF file it was trained "
-                              "on")
+    state = load_torch(ckpt, "a resume checkpoint")  # (on the CPU: only its digest is read)
+    then = state.get("model") if isinstance(state, dict) else None
+    if not isinstance(then, dict) or "digest" not in then:
+        raise ConfigError(f"--arm: {ckpt} holds no digest of the model it was trained on "
+                          "(written before arm-reach kept one), so another arm file cannot "
+                          f"be checked against it; put the MJCF back at {config.env.arm}")
+    if then.get("mujoco") != now["mujoco"]:
+        raise ConfigError(f"--arm: {ckpt} was written under MuJoCo {then.get('mujoco')}, "
+                          f"this is {now['mujoco']}, so whether {arm} is its model cannot "
+                          f"be checked; resume under MuJoCo {then.get('mujoco')}, or put "
+                          f"the MJCF back at {config.env.arm}")
+    if then["digest"] != now["digest"]:
+        raise ConfigError(f"--arm: {arm} is not the model the run was trained on (its "
+                          f"compiled model differs: digest {then['digest']} there, "
+                          f"{now['digest']} here); give --arm the MJCF file it was trained "
+                          "on")
     return dataclasses.replace(config, env=dataclasses.replace(config.env, arm=new))
 
 
@@ -380,9 +381,11 @@ def run_member(learner: Learner, run_dir: Path, resume: bool = False,
 
 def _finished(run_dir: Path, config: Config) -> bool:
     """Whether the run to resume in `run_dir` has finished (its agent.pt loads); refuses a
-    config other than the run's."""
+    config other than the run's, but for an env.arm that names where the MJCF file was moved
+    (`moved_arm`), which `_check_trained_with` checks against the checkpoint's model."""
+    movable = (run_dir / "checkpoint.pt").exists() and not (run_dir / "agent.pt").exists()
     changed = {k: v for k, v in differences(load_run_config(run_dir), config).items()
-               if k != "env.arm" or (run_dir / "agent.pt").exists()}  # (moved: `moved_arm`)
+               if k != "env.arm" or not movable}
     if changed:
         raise ConfigError(f"{run_dir}/config.yaml differs from the config given to resume "
                           f"({describe(changed)})")
