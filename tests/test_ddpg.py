@@ -208,7 +208,9 @@ def test_a_groups_compiled_adam_step_is_each_members_own():
 def test_adams_powers_are_the_c_librarys_powf_to_where_they_vanish(monkeypatch):
     """Each row of the table is beta^t as the C library's powf gives it, bit for bit, up to
     the first t where it is 0 in float32; without a C library to load, numpy's power fills
-    the same table (on this machine bit for bit, elsewhere to within its last bit)."""
+    the same table to within one unit in the last place (bit for bit on the AVX2 machine of
+    sessions 12 to 26; on session 27's AVX-512 machine 1 unit off in 18,812 of its 104,907
+    entries, which in the subnormal range is a relative 8e-6)."""
     powf = adam._powf()
     assert powf is not None  # Linux and macOS have one
     rows = [adam._powers(b) for b in adam.BETAS]
@@ -227,7 +229,7 @@ def test_adams_powers_are_the_c_librarys_powf_to_where_they_vanish(monkeypatch):
     adam._powers.cache_clear()
     try:
         for beta, row in zip(adam.BETAS, rows):
-            np.testing.assert_allclose(adam._powers(beta)[:-2], row[:len(row) - 2], rtol=2e-7)
+            np.testing.assert_array_max_ulp(adam._powers(beta)[:-2], row[:len(row) - 2], 1)
             assert adam._powers(beta)[-1] == 0
     finally:
         adam._powers.cache_clear()
