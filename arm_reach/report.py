@@ -289,6 +289,30 @@ def _check_rows(run: dict, config) -> None:
             raise ValueError(f"{d}/episodes.csv: holds {counts[n]} episodes of story {n}, but "
                              f"stories.csv counts {r['episodes']}; rows were removed "
                              "or the file was edited: the file is damaged")
+        _check_values(d, n, r, config)
+
+
+def _check_values(d: Path, n: int, r: dict, config) -> None:
+    """Story `n`'s row `r`, refused where it holds a value no run of `config` writes."""
+    story, longest = config.story, config.env.max_steps
+    steps, episodes = int(r["steps"]), int(r["episodes"])
+    limits = [("solved", r["solved"] in ("0", "1"), "0 or 1"),
+              ("steps", steps <= episodes * longest,
+               f"at most episodes x env.max_steps ({episodes:,} x {longest})"),
+              ("wall_s", 0 <= float(r["wall_s"]) < math.inf, "a time in seconds, 0 or more")]
+    limits += [(k, r[k] == "" or 0 <= float(r[k]) <= 1, "from 0 to 1, or empty")
+               for k in ("reliability", "train_success", "test_success")]
+    if r["solved"] == "0":  # an unsolved story ends at its first episode past a cap
+        cap = story.max_steps
+        limits += [("episodes", episodes <= story.max_episodes,
+                    f"at most story.max_episodes ({story.max_episodes:,}) unsolved")]
+        if cap is not None:
+            limits += [("steps", steps < cap + longest, f"below story.max_steps + env.max_steps "
+                        f"({cap:,} + {longest}) unsolved")]
+    for key, ok, allowed in limits:
+        if not ok:
+            raise ValueError(f"{d}/stories.csv: story {n} has {key} {r[key]}, where a run of "
+                             f"its config writes {allowed}: the file is damaged")
 
 
 def check_runs(runs: dict):
@@ -398,15 +422,30 @@ def load_comparison(out: Path) -> dict:
     return runs
 
 
+def _check_figures(out: Path, figures: Path) -> None:
+    """Refuse a figures folder in a run directory, at any depth (its figures would lie among
+    the run's files), or one in `out` named as a member (CONDITION_seedN), which `compare`,
+    `export` and the report would read as a run."""
+    where = figures.resolve()
+    for folder in (where, *where.parents):
+        if is_run_dir(folder):
+            place = ("is a run directory" if folder == where
+                     else f"lies in the run directory {folder}")
+            raise ValueError(f"--figures: {figures} {place}; the figures would lie among its "
+                             "files: give another folder")
+    if where.parent == out.resolve() and run_name(where.name):
+        raise ValueError(f"--figures: {figures} is named as a member of the comparison in {out} "
+                         "(CONDITION_seedN), which would be read as a run: give another name")
+
+
 def report(out: Path, figures: Path | None = None, story_for_fig4: int = 1,
            seed: int = 0) -> Path:
     """Draw the figures (`FIGURES`: the paper's 4 to 7, and 8 and 9) and write results.md in
     `out` (the figures in `figures` if given)."""
     out = Path(out)
     figures = Path(figures) if figures else out
-    if figures != out and is_run_dir(figures):
-        raise ValueError(f"--figures: {figures} is a run directory; the figures would lie among "
-                         "its files: give another folder")
+    if figures != out:
+        _check_figures(out, figures)
     runs = load_runs(out)
     rules = _rules(check_runs(runs).story)  # every run's config read: a damaged one stops here
     check_out(out / "results.md", "results.md")  # before any figure is replaced

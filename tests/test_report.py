@@ -24,7 +24,7 @@ def write_run(folder, name, rows):
     condition = name.split("_seed")[0]
     seed = int(name.split("_seed")[1])
     (run / "config.yaml").write_text(dump_config(load_config(
-        "smoke", [f"curriculum.condition={condition}", f"seed={seed}"])))
+        "smoke", [f"curriculum.condition={condition}", f"seed={seed}", "env.max_steps=1000"])))
     cum, stories, episodes = 0, [], []
     for k, (steps, solved, rel, train, test) in enumerate(rows, start=1):
         cum += steps
@@ -93,7 +93,16 @@ def test_a_report_replaces_its_own_results_md_only(comparison, tmp_path):
     run = comparison / "baseline_seed0"
     with pytest.raises(ValueError, match=f"--figures: {re.escape(str(run))} is a run directory"):
         report(comparison, figures=run)
-    assert not list(run.glob("*.png"))
+    for inside in (run / "checkpoints", run / "figs" / "deeper"):  # at any depth
+        with pytest.raises(ValueError) as e:
+            report(comparison, figures=inside)
+        assert str(e.value) == (f"--figures: {inside} lies in the run directory {run.resolve()}; "
+                                "the figures would lie among its files: give another folder")
+    member = comparison / "baseline_seed9"  # a new folder, which compare would read as a run
+    with pytest.raises(ValueError, match=re.escape(f"--figures: {member} is named as a member")):
+        report(comparison, figures=member)
+    assert not list(run.rglob("*.png")) and not member.exists()
+    assert not (run / "figs").exists() and not (comparison / "results.md").exists()
 
 
 @pytest.mark.parametrize("changes", [{"cum_steps": 0}, {"cum_steps": 250},
@@ -108,6 +117,28 @@ def test_rows_whose_steps_do_not_add_up_are_refused(comparison, changes):
     write_csv(path, list(rows[0]), rows)
     with pytest.raises(ValueError, match=re.escape(f"{path}: story 2 has ")):
         report(comparison)
+    assert not (comparison / "results.md").exists()
+
+
+@pytest.mark.parametrize("key, value, allowed", [
+    ("solved", 7, "0 or 1"), ("reliability", -5, "from 0 to 1, or empty"),
+    ("train_success", 7.5, "from 0 to 1, or empty"), ("test_success", -1, "from 0 to 1, or empty"),
+    ("wall_s", -99999, "a time in seconds, 0 or more"),
+    ("steps", 1001, "at most episodes x env.max_steps (1 x 1000)")])
+def test_values_no_run_writes_are_refused(comparison, key, value, allowed):
+    """A success above 1, a negative time, more steps than the episodes can hold: the table's
+    intervals and the export's median would be computed from them, so the file is damaged."""
+    from arm_reach.io import read_csv
+    path = comparison / "baseline_seed0" / "stories.csv"
+    rows = read_csv(path)
+    rows[1][key] = value
+    if key == "steps":
+        rows[1]["cum_steps"] = int(rows[0]["steps"]) + value
+    write_csv(path, list(rows[0]), rows)
+    with pytest.raises(ValueError) as e:
+        report(comparison)
+    assert str(e.value) == (f"{path}: story 2 has {key} {value}, where a run of its config "
+                            f"writes {allowed}: the file is damaged")
     assert not (comparison / "results.md").exists()
 
 
