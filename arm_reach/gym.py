@@ -15,6 +15,7 @@ import json
 import math
 import numbers
 import os
+from pathlib import Path
 from typing import Any
 
 import gymnasium
@@ -54,6 +55,18 @@ def _check_target_size(target_size: Any) -> float:
         raise ValueError(f"target_size: must be a finite number > 0 (metres), got "
                          f"{_show(target_size)}")
     return float(target_size)
+
+
+def _packaged(arm: str) -> str | None:
+    """The name of the packaged arm that `arm` names (its name, or its MJCF file in the
+    package's assets), or None."""
+    if arm in asset_names():
+        return arm
+    path = Path(arm).expanduser()
+    mine = data_dir("assets") / path.name
+    if path.suffix == ".xml" and path.is_file() and mine.is_file() and path.samefile(mine):
+        return path.stem
+    return None
 
 
 class ArmReachEnv(gymnasium.Env):
@@ -112,9 +125,9 @@ class ArmReachEnv(gymnasium.Env):
         overrides = [f"env.{k}={json.dumps(v.item() if isinstance(v, np.generic) else v)}"
                      for k, v in (("arm", None if arm is None else os.fspath(arm)),
                                   ("max_steps", max_steps)) if v is not None]
-        if config is None and arm in asset_names() and (
-                data_dir("configs") / f"{arm}.yaml").is_file():
-            config = arm  # not the 2-DoF arm's targets and sizes on another arm
+        name = None if arm is None else _packaged(os.fspath(arm))
+        if config is None and name is not None and (data_dir("configs") / f"{name}.yaml").is_file():
+            config = name  # not the 2-DoF arm's targets and sizes on another arm
         cfg = load_config(config, overrides)
         env_cfg = cfg.env
         self._env = make_env(env_cfg.arm, seed=0, config=env_cfg)

@@ -141,6 +141,7 @@ def case(tmp_path):
     import torch
     agent = torch.load(AGENTS / "arm_2dof_simplification.pt", weights_only=False)
     torch.save({k: v for k, v in agent.items() if k != "obs_dim"}, src / "no_obs_dim.pt")
+    torch.save({**agent, "model": {"digest": 5}}, src / "bad_model.pt")
     six = torch.load(AGENTS / "arm_6dof_simplification.pt", weights_only=False)
     torch.save({**six, "config": agent["config"]}, src / "six_as_two.pt")
     return src
@@ -321,6 +322,9 @@ CASES = [  # (argv, exit code, what the message must name)
      "checkpoint.pt is written only after one"),
     (["evaluate", "{in}/no_obs_dim.pt", "--out", "{tmp}/e.json"], 2,
      "no_obs_dim.pt: a damaged arm-reach agent (no 'obs_dim')"),
+    (["evaluate", "{in}/bad_model.pt", "--out", "{tmp}/e.json"], 2,
+     "bad_model.pt: a damaged arm-reach agent (its model entry is {{'digest': 5}}; the digest "
+     "and MuJoCo version, two strings, belong there)"),
     (["evaluate", "{in}/six_as_two.pt", "--out", "{tmp}/e.json"], 2,
      "six_as_two.pt: its networks take 17 observations and give 6 actions, but its config's "
      "arm 'arm_2dof' has 7 and 2"),

@@ -8,6 +8,7 @@ import os
 import shutil
 from pathlib import Path
 
+import mujoco
 import numpy as np
 import pytest
 import torch
@@ -687,7 +688,10 @@ def test_an_agent_whose_mjcf_was_moved_is_opened_with_arm_and_the_same_model_onl
     torch.save(data, tmp_path / "old.pt")
     code, err = run_cli(capsys, "evaluate", tmp_path / "old.pt", "--out", out, "--arm", moved)
     assert code == 2
-    one_line(err, "was written under MuJoCo 0.0.1", "cannot be checked")
+    one_line(err, f"--arm: {tmp_path / 'old.pt'} was written under MuJoCo 0.0.1, this is "
+             f"{mujoco.__version__}, so whether {moved} is its model cannot be checked; drop "
+             f"--arm (with the MJCF file at {tmp_path / 'then' / 'arm.xml'}, the agent runs with "
+             "a warning), or use MuJoCo 0.0.1")
     from arm_reach import render, video
     drawn = []  # no OpenGL here: the rollouts run, their drawing is left out
     monkeypatch.setattr(render, "probe_gl", lambda: None)

@@ -1,3 +1,5 @@
+from pathlib import Path
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -259,3 +261,8 @@ def test_a_packaged_arm_without_a_config_takes_its_own():
     assert env._size == own.curriculum.s_min and np.array_equal(env._targets, train)
     env = gym.make("ArmReach-v0", arm="arm_6dof", config="smoke").unwrapped
     assert env._size == plain.curriculum.s_min
+    from arm_reach.resources import data_dir
+    for same in (Path("arm_6dof"), data_dir("assets") / "arm_6dof.xml",  # the same arm named
+                 str(data_dir("assets") / "arm_6dof.xml")):                # otherwise
+        env = gym.make("ArmReach-v0", arm=same).unwrapped
+        assert env._size == own.curriculum.s_min and np.array_equal(env._targets, train), same

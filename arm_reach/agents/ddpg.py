@@ -398,6 +398,12 @@ def read_agent(path: str | Path, device: str = "cpu") -> tuple[DDPG, Config, obj
         if not (isinstance(v, int) and not isinstance(v, bool) and 1 <= v <= MAX_DIM):
             raise ValueError(f"{path}: a damaged arm-reach agent ({key} is {v!r}; a size from "
                              f"1 to {MAX_DIM} belongs there)")
+    model = data.get("model")  # (absent from files written before the digest)
+    if model is not None and not (isinstance(model, dict) and all(
+            isinstance(model.get(k), str) for k in ("digest", "mujoco"))):
+        raise ValueError(f"{path}: a damaged arm-reach agent (its model entry is "
+                         f"{str(model)[:80]}; the digest and MuJoCo version, two strings, "
+                         "belong there)")
     try:
         config = from_dict(data["config"])
     except ConfigError as e:
@@ -412,4 +418,4 @@ def read_agent(path: str | Path, device: str = "cpu") -> tuple[DDPG, Config, obj
                          ) from None
     except ValueError as e:  # networks of another shape, or not finite
         raise ValueError(f"{path}: {e}") from None
-    return agent, config, data.get("model")
+    return agent, config, model

@@ -57,6 +57,7 @@ def open_agent(path: Path, arm: str | None = None) -> tuple[DDPG, Config, ArmPhy
     from arm_reach.training.rundir import check_agent_of_run
     agent, config, model = read_agent(path)
     check_agent_of_run(path, config, frozenset() if arm is None else frozenset({"env.arm"}))
+    trained_at = config.env.arm
     if arm is not None:
         if not isinstance(model, dict) or "digest" not in model:
             raise ValueError(f"--arm: {path} holds no digest of the model it was trained on "
@@ -73,14 +74,15 @@ def open_agent(path: Path, arm: str | None = None) -> tuple[DDPG, Config, ArmPhy
                  if isinstance(e, FileNotFoundError) else "")
         raise ConfigError(f"{path}: the agent's config: {e}{moved}") from None
     now = model_digest(config.env.arm, physics)
-    if arm is not None and (model.get("mujoco"), model["digest"]) != (now["mujoco"],
-                                                                     now["digest"]):
-        why = (f"its compiled model differs (digest {model['digest']} there, {now['digest']} "
-               "here)" if model.get("mujoco") == now["mujoco"] else
-               f"{path} was written under MuJoCo {model.get('mujoco')}, this is "
-               f"{now['mujoco']}, so whether it is cannot be checked")
-        raise ConfigError(f"--arm: {arm} is not the model {path} was trained on: {why}; give "
-                          "--arm the MJCF file it was trained on")
+    if arm is not None and model.get("mujoco") != now["mujoco"]:
+        raise ConfigError(f"--arm: {path} was written under MuJoCo {model.get('mujoco')}, this "
+                          f"is {now['mujoco']}, so whether {arm} is its model cannot be checked; "
+                          f"drop --arm (with the MJCF file at {trained_at}, the "
+                          f"agent runs with a warning), or use MuJoCo {model.get('mujoco')}")
+    if arm is not None and model["digest"] != now["digest"]:
+        raise ConfigError(f"--arm: {arm} is not the model {path} was trained on: its compiled "
+                          f"model differs (digest {model['digest']} there, {now['digest']} "
+                          "here); give --arm the MJCF file it was trained on")
     check_model(path, model, now, config.env.arm, f"{path} was trained on",
                 "it would run on another physics")
     try:  # what only the arm can check: its layout, and S_min on its targets
