@@ -532,13 +532,17 @@ def parse_override(text: str) -> dict:
     try:
         value = read_yaml(raw)
     except yaml.YAMLError as e:  # (a value the shell split at a space holds no space)
+        cut = raw.count("[") + raw.count("{") > raw.count("]") + raw.count("}")
         hint = ("; a value with spaces must be quoted, as in --set 'agent.hidden=[400, 400]'"
-                if raw.lstrip()[:1] in "[{" and " " not in raw.strip() else "")
+                if raw.lstrip()[:1] in "[{" and " " not in raw.strip() and cut else "")
         raise ConfigError(f"--set {show(text)}: the value is not valid YAML "
                           f"({yaml_problem(e)}){hint}") from None
     out: dict = {}
     node = out
     parts = key.strip().split(".")
+    if not all(p.strip() for p in parts):
+        raise ConfigError(f"--set {show(text)}: the key {key.strip()!r} has an empty part; "
+                          "expected key.sub=value, as in --set story.count=3")
     for p in parts[:-1]:
         node = node.setdefault(p, {})
     node[parts[-1]] = value

@@ -92,7 +92,7 @@ def export(comparison: Path, condition: str, out: Path, member: str | None = Non
     _, agent_config = load_agent(agent_file)
     check_agent_of_run(agent_file, agent_config)
     metrics_file = run["dir"] / "metrics.json"
-    metrics = read_json(metrics_file) if metrics_file.is_file() else {}
+    metrics = read_json(metrics_file) if metrics_file.exists() else {}  # (a folder: refused)
     final = {r["dir"].name: json_safe(float(r["stories"][-1]["test_success"] or "nan"))
              for r in pool}  # null for a run without test evaluation
     info = {

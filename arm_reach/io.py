@@ -339,8 +339,12 @@ def read_json(path: Path | str) -> dict:
         raise ValueError(f"{path}: not a file (a folder?), where a JSON file belongs")
     if not path.is_file():
         raise FileNotFoundError(f"{path}: missing")
+    def refuse(word: str):  # json reads NaN and Infinity, which this library never writes
+        raise ValueError(f"{path}: holds {word}, which arm-reach never writes (null stands for a "
+                         "missing number); the file is damaged")
+
     try:
-        data = json.loads(path.read_text())
+        data = json.loads(path.read_text(), parse_constant=refuse)
     except (json.JSONDecodeError, UnicodeDecodeError) as e:
         raise ValueError(f"{path}: not valid JSON ({e}); the file is damaged") from None
     if not isinstance(data, dict):

@@ -536,6 +536,14 @@ def test_the_hint_to_quote_a_set_value_is_given_where_the_shell_split_it():
     with pytest.raises(ConfigError) as e:
         parse_override("agent.hidden=[400, 400")  # quoted, but not closed
     assert "expected ',' or ']'" in str(e.value) and "quoted" not in str(e.value)
+    with pytest.raises(ConfigError) as e:
+        parse_override("agent.hidden=[400,,400]")  # closed: nothing was split at a space
+    assert "not valid YAML" in str(e.value) and "quoted" not in str(e.value)
+    for key in (".seed", "agent..hidden", "agent. "):
+        with pytest.raises(ConfigError) as e:
+            parse_override(f"{key}=1")
+        assert str(e.value) == (f"--set '{key}=1': the key {key.strip()!r} has an empty part; "
+                                "expected key.sub=value, as in --set story.count=3")
 
 
 def test_a_mujoco_gl_value_that_mujoco_refuses_is_one_line_for_a_video(tmp_path):

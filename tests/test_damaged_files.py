@@ -270,6 +270,29 @@ def test_export_checks_every_path_it_writes_before_it_writes_one(comparison, tmp
     assert sorted(p.name for p in tmp_path.iterdir()) == ["cmp", "x.pt", "y.json"]
 
 
+def test_export_refuses_a_damaged_metrics_json(comparison, tmp_path, capsys):
+    """The export's JSON copies the run's metrics.json: a folder there, or a NaN (which the
+    library never writes), is a damaged run, named, and nothing is written."""
+    metrics = comparison / "simplification_seed0" / "metrics.json"
+    kept = metrics.read_text()
+    argv = ["export", comparison, "--condition", "simplification", "--member",
+            "simplification_seed0", "--out", tmp_path / "a.pt"]
+    metrics.write_text('{"stories": NaN}')
+    code, err = run_cli(capsys, *argv)
+    assert code == 2
+    one_line(err, f"{metrics}: holds NaN, which arm-reach never writes (null stands for a "
+             "missing number); the file is damaged")
+    metrics.unlink()
+    metrics.mkdir()
+    code, err = run_cli(capsys, *argv)
+    assert code == 2
+    one_line(err, f"{metrics}: not a file (a folder?), where a JSON file belongs")
+    assert not list(tmp_path.glob("a.*"))
+    metrics.rmdir()
+    metrics.write_text(kept)
+    assert run_cli(capsys, *argv)[0] == 0
+
+
 def test_export_replaces_an_earlier_export_but_no_file_of_the_users(comparison, tmp_path,
                                                                     capsys):
     """NAME.yaml and NAME.json are written beside --out NAME.pt: a config of the user's there,
