@@ -741,6 +741,33 @@ def test_an_empty_recording_is_named_as_one(tmp_path):
         load_traces(tmp_path / "story_0002.npz")
 
 
+@pytest.mark.parametrize("key, value, said", [
+    ("target_position", [0.1, 0.2], "target_position holds [0.1 0.2], where three finite numbers"),
+    ("target_size", float("nan"), "target_size holds nan, where a size in metres above 0"),
+    ("target_size", -0.01, "target_size holds -0.01, where a size in metres above 0"),
+    ("qpos", [[0.0, "x"]], "qpos holds [['0.0' 'x']], where finite joint angles"),
+    ("qpos", [[0.0, float("nan")]], "qpos holds [[ 0. nan]], where finite joint angles"),
+    ("success", "no", "success holds 'no', where true or false")])
+def test_a_recording_with_a_value_train_never_writes_is_named(tmp_path, key, value, said):
+    """Checked before any drawing: a target of two numbers failed inside the renderer, after
+    EGL and ffmpeg had started; NaN sizes and poses, and a success of "no", went through."""
+    import numpy as np
+
+    from arm_reach.training.recording import EpisodeTrace, load_traces, save_traces
+    good = EpisodeTrace(qpos=[np.zeros(2), np.ones(2)], target_position=np.array([0.1, 0.2, 0]),
+                        target_size=0.05, success=True, caption="story 1")
+    path = tmp_path / "story_0001.npz"
+    save_traces(path, [good, good])
+    back = load_traces(path)[1]
+    assert np.array_equal(np.array(back.qpos), np.array(good.qpos)) and back.success
+    arrays = dict(np.load(path))
+    arrays[f"1/{key}"] = np.asarray(value)
+    np.savez_compressed(path, **arrays)
+    with pytest.raises(ValueError) as e:
+        load_traces(path)
+    assert str(e.value).startswith(f"{path}: a damaged recording (episode 1: {said}")
+
+
 def test_an_unfinished_run_given_to_evaluate_points_to_its_story_agents(stopped, capsys):
     code, err = run_cli(capsys, "evaluate", stopped)
     assert code == 2

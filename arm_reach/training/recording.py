@@ -37,7 +37,26 @@ def save_traces(path: Path, traces: list[EpisodeTrace]) -> None:
     atomic_write_bytes(path, buf.getvalue())
 
 
+def _damage(a: dict) -> str | None:
+    """What is wrong with one episode's arrays `a`, as `save_traces` wrote them, or None."""
+    q, t, size = a["qpos"], a["target_position"], a["target_size"]
+    checks = [
+        ("qpos", q.ndim == 2 and q.size > 0 and q.dtype.kind == "f" and np.isfinite(q).all(),
+         "finite joint angles, one row a step"),
+        ("target_position", t.shape == (3,) and t.dtype.kind == "f" and np.isfinite(t).all(),
+         "three finite numbers"),
+        ("target_size", size.shape == () and size.dtype.kind == "f" and 0 < size < np.inf,
+         "a size in metres above 0"),
+        ("success", a["success"].shape == () and a["success"].dtype == bool, "true or false"),
+        ("caption", a["caption"].shape == () and a["caption"].dtype.kind == "U", "a text")]
+    for key, ok, want in checks:
+        if not ok:
+            return f"{key} holds {np.array2string(a[key], threshold=4)[:60]}, where {want} belong"
+    return None
+
+
 def load_traces(path: Path) -> list[EpisodeTrace]:
+    keys = ("qpos", "target_position", "target_size", "success", "caption")
     try:
         z = np.load(path)
         if not isinstance(z, np.lib.npyio.NpzFile):
@@ -45,16 +64,19 @@ def load_traces(path: Path) -> list[EpisodeTrace]:
         with z:
             if int(z["n"]) < 1:  # train writes none such: a video of it would have no frame
                 raise ValueError("it holds no episode")
-            return [EpisodeTrace(qpos=list(z[f"{i}/qpos"]),
-                                 target_position=z[f"{i}/target_position"],
-                                 target_size=float(z[f"{i}/target_size"]),
-                                 success=bool(z[f"{i}/success"]), caption=str(z[f"{i}/caption"]))
-                    for i in range(int(z["n"]))]
+            episodes = [{k: z[f"{i}/{k}"] for k in keys} for i in range(int(z["n"]))]
     except MemoryError:
         raise
     except Exception as e:  # noqa: BLE001 damage fails in many ways: zip, zlib, npy header
         raise ValueError(f"{path}: not a readable recording ({type(e).__name__}: {e}); it is "
                          "written by train for the stories in recording.stories") from None
+    for i, a in enumerate(episodes):
+        if (what := _damage(a)) is not None:
+            raise ValueError(f"{path}: a damaged recording (episode {i}: {what}); it is written "
+                             "by train for the stories in recording.stories")
+    return [EpisodeTrace(qpos=list(a["qpos"]), target_position=a["target_position"],
+                         target_size=float(a["target_size"]), success=bool(a["success"]),
+                         caption=str(a["caption"])) for a in episodes]
 
 
 def recording_path(run_dir: Path, story: int) -> Path:
