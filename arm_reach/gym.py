@@ -120,9 +120,14 @@ class ArmReachEnv(gymnasium.Env):
             xyz = xyz.ravel()
             if xyz.shape not in ((2,), (3,)) or not np.isfinite(xyz).all():
                 raise ValueError(expected)
-        if isinstance(max_steps, float | np.floating) and not np.isfinite(max_steps):
+        if isinstance(max_steps, np.generic) or (isinstance(max_steps, np.ndarray)
+                                                 and max_steps.ndim == 0):
+            max_steps = max_steps.item()
+        if max_steps is not None and not isinstance(max_steps, int | float):  # (a Fraction)
+            raise TypeError(f"max_steps: must be an integer >= 1, got {_show(max_steps)}")
+        if isinstance(max_steps, float) and not np.isfinite(max_steps):
             raise ValueError(f"max_steps: must be an integer >= 1, got {float(max_steps)}")
-        overrides = [f"env.{k}={json.dumps(v.item() if isinstance(v, np.generic) else v)}"
+        overrides = [f"env.{k}={json.dumps(v)}"
                      for k, v in (("arm", None if arm is None else os.fspath(arm)),
                                   ("max_steps", max_steps)) if v is not None]
         name = None if arm is None else _packaged(os.fspath(arm))

@@ -46,6 +46,9 @@ def _table(path: Path, columns: dict[str, str]) -> list[dict]:
 def _load_run(d: Path) -> dict:
     """A run's logs, checked (`_table`); a run inside its first story has no episodes yet."""
     # agent.pt is written last: seen before the CSVs are read, it means they are whole
+    if (d / "agent.pt").is_dir():
+        raise ValueError(f"{d / 'agent.pt'}: a folder, where the run's final agent belongs; the "
+                         "run folder is damaged")
     done = (d / "agent.pt").is_file()
     stories = _table(d / "stories.csv", STORY_COLUMNS)
     episodes = _table(d / "episodes.csv", EPISODE_COLUMNS) if stories or done else []

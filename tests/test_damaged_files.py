@@ -5,6 +5,7 @@ member. Each is one line naming the file (and the field), exit code 2, and nothi
 import dataclasses
 import json
 import os
+import re
 import shutil
 from pathlib import Path
 
@@ -990,3 +991,31 @@ def test_the_model_digest_is_the_numbers_not_where_the_files_lie(tmp_path):
         (tmp_path / folder / "arm.xml").write_text(xml)
         digests.append(model_digest(tmp_path / folder / "arm.xml")["digest"])
     assert digests[0] == digests[1] != digests[2]
+
+
+def test_a_run_file_that_is_a_folder_is_named_as_such(comparison, finished, capsys):
+    """config.yaml, agent.pt or a recording that is a folder: the run is damaged, said so,
+    not "no config.yaml", "not finished" or "no recording of story 1"."""
+    from arm_reach.training.recording import recording_path
+    run = comparison / "simplification_seed0"
+    (run / "agent.pt").unlink()
+    (run / "agent.pt").mkdir()
+    for argv in (["report", comparison], ["export", comparison, "--condition", "simplification",
+                                          "--out", comparison.parent / "a.pt"]):
+        code, err = run_cli(capsys, *argv)
+        assert code == 2
+        one_line(err, f"{run / 'agent.pt'}: a folder, where the run's final agent belongs; the "
+                 "run folder is damaged")
+    (finished / "recordings").mkdir(exist_ok=True)
+    (finished / "recordings" / "story_0001.npz").mkdir()
+    with pytest.raises(ValueError, match=re.escape(
+            f"{finished / 'recordings' / 'story_0001.npz'}: a folder, where the recording of "
+            "story 1 belongs")):
+        recording_path(finished, 1)
+    (finished / "config.yaml").unlink()
+    (finished / "config.yaml").mkdir()
+    code, err = run_cli(capsys, "train", "--resume", finished)
+    assert code == 2
+    one_line(err, f"{finished / 'config.yaml'}: a folder, where the run's config file belongs; "
+             "the run folder is damaged")
+    assert not list(comparison.parent.glob("a.*"))

@@ -1,3 +1,5 @@
+from decimal import Decimal
+from fractions import Fraction
 from pathlib import Path
 
 import gymnasium as gym
@@ -38,6 +40,8 @@ def test_reach_terminates_and_time_limit_truncates():
 
 
 def test_arm_and_max_steps_override_the_config_and_are_checked():
+    for seven in (np.array(7), np.int64(7)):  # numpy's integers, of any shape () too
+        assert gym.make("ArmReach-v0", max_steps=seven).unwrapped._env._step_limit == 7
     env = gym.make("ArmReach-v0", config="smoke", arm="arm_6dof", max_steps=7)
     assert env.action_space.shape == (6,)
     env.reset(seed=0)
@@ -118,6 +122,9 @@ def one_line(e: pytest.ExceptionInfo) -> str:
     ({"max_steps": float("nan")}, ValueError, ["max_steps: must be an integer >= 1, got nan"]),
     ({"max_steps": float("inf")}, ValueError, ["max_steps: must be an integer >= 1, got inf"]),
     ({"max_steps": np.float32("nan")}, ValueError, ["max_steps: must be an integer >= 1, got nan"]),
+    ({"max_steps": Fraction(5)}, TypeError, ["max_steps: must be an integer >= 1, got"]),
+    ({"max_steps": Decimal(5)}, TypeError, ["max_steps: must be an integer >= 1, got"]),
+    ({"max_steps": "5"}, TypeError, ["max_steps: must be an integer >= 1, got '5'"]),
     # the suite runs with MUJOCO_GL=disable (conftest): no mode renders, and the error says why
     # gymnasium.make turns 'human' into 'rgb_array' under its HumanRendering wrapper
     ({"render_mode": "human"}, ValueError,

@@ -82,6 +82,9 @@ def load_traces(path: Path) -> list[EpisodeTrace]:
 def recording_path(run_dir: Path, story: int) -> Path:
     """RUN_DIR/recordings/story_NNNN.npz, or an error that lists the stories recorded."""
     path = Path(run_dir) / "recordings" / f"story_{story:04d}.npz"
+    if path.is_dir():
+        raise ValueError(f"{path}: a folder, where the recording of story {story} belongs; it "
+                         "is written by train for the stories in recording.stories")
     if not path.is_file():
         have = sorted(p.stem for p in (Path(run_dir) / "recordings").glob("story_*.npz"))
         raise FileNotFoundError(f"{path}: no recording of story {story}; recorded: "

@@ -66,6 +66,9 @@ def check_agent_of_run(agent_file: Path, agent_config: Config,
 
 def load_run_config(run_dir: Path) -> Config:
     path = Path(run_dir) / "config.yaml"
+    if path.is_dir():
+        raise ValueError(f"{path}: a folder, where the run's config file belongs; the run "
+                         "folder is damaged")
     if not path.is_file():
         raise FileNotFoundError(f"{run_dir}: {_not_a_run(Path(run_dir))}")
     data = read_yaml_file(path, "; the run's config is damaged")
