@@ -513,6 +513,8 @@ def _with_base(data: dict, path: Path | None, seen: tuple[Path, ...] = ()) -> di
                           f"{show(base)}")
     base = os.path.expanduser(base)  # `base: ~/configs/mine.yaml`, as a shell would have it
     base_path = path.parent / base if path is not None else Path(base)
+    if base_path.is_dir():
+        raise ConfigError(f"{where}base: {base_path} is a folder, where a config file belongs")
     if not base_path.is_file():
         try:
             base_path = resolve_config_path(base)

@@ -34,6 +34,8 @@ def case(tmp_path):
     (src / "bad.xml").write_text("<mujoco><worldbody>")
     (src / "base5.yaml").write_text("base: 5\n")
     (src / "nobase.yaml").write_text("base: nosuch.yaml\n")
+    (src / "dirbase.yaml").write_text("base: adir.yaml\n")
+    (src / "adir.yaml").mkdir()
     (src / "intkey.yaml").write_text("1: 2\nfoo: 3\n")
     (src / "latin1.yaml").write_bytes("env:\n  arm: \xe9\n".encode("latin-1"))
     # train's own outputs (ARM_CONDITION_seedN), which are not a comparison's members
@@ -333,6 +335,8 @@ CASES = [  # (argv, exit code, what the message must name)
      "base5.yaml: base: expected the name or path of one config, got 5"),
     (["train", "{in}/nobase.yaml", "--out", "{tmp}/run"], 2,
      "nobase.yaml: base: config 'nosuch.yaml': no such file"),
+    (["train", "{in}/dirbase.yaml", "--out", "{tmp}/run"], 2,
+     "dirbase.yaml: base: {in}/adir.yaml is a folder, where a config file belongs"),
     (["train", "{in}/intkey.yaml", "--out", "{tmp}/run"], 2, "1: unknown key"),
     (["train", "{in}/latin1.yaml", "--out", "{tmp}/run"], 2,
      "latin1.yaml: not a text file in UTF-8"),
