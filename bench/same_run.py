@@ -7,6 +7,12 @@ Use it to check that one path reproduces another: `arm-reach train paper` agains
 resumed at story boundaries), for example.
 
     python bench/same_run.py ~/runs/main_job ~/runs/paper_consecutive/simplification_seed0
+
+Given two comparison folders, it compares the members both hold, one line each, and sums
+their learning steps and wall time over the stories compared (the same work, where every
+member is the same: two machines' speed on it):
+
+    python bench/same_run.py ~/runs/paper_shallow_seeds0 docs/figures/paper_shallow_fixed_epyc/runs
 """
 
 from __future__ import annotations
@@ -48,11 +54,41 @@ def rate(d: Path, stories: int) -> tuple[int, float]:
     return sum(int(r["steps"]) for r in rows), sum(float(r["wall_s"]) for r in rows)
 
 
+def compare_members(a: Path, b: Path) -> None:
+    """Every member folder that both comparison folders hold, compared; then the sums."""
+    names = sorted(d.name for d in a.iterdir() if (d / "stories.csv").is_file()
+                   and (b / d.name / "stories.csv").is_file())
+    if not names:
+        raise SystemExit(f"{a} and {b}: no member folder (with a stories.csv) in both")
+    same = stories = 0
+    walls, steps = [0.0, 0.0], 0
+    for name in names:
+        n, episodes, diff = compare_runs(a / name, b / name)
+        print(f"{name}: {n} stories, {episodes} episodes: "
+              + ("identical, but for the wall time" if diff is None else f"differs: {diff}"))
+        stories += n
+        same += diff is None
+        for i, d in enumerate((a, b)):
+            s, w = rate(d / name, n)
+            walls[i] += w
+        steps += s
+    print(f"{same} of {len(names)} members identical over {stories} member-stories, "
+          f"{steps:,} learning steps")
+    for d, w in zip((a, b), walls):
+        print(f"{d}: {w:,.0f} s of those stories' wall time ({w / 3600:.2f} h), "
+              f"{steps / w:,.0f} learning steps/s per member" if w > 0 else f"{d}: no wall time")
+    if walls[1] > 0:
+        print(f"wall time, the first against the second: {walls[0] / walls[1]:.3f}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("a", type=Path)
     ap.add_argument("b", type=Path)
     args = ap.parse_args()
+    if not (args.a / "stories.csv").is_file() and not (args.b / "stories.csv").is_file():
+        compare_members(args.a, args.b)
+        return
     n, episodes, diff = compare_runs(args.a, args.b)
     print(f"stories compared: {n} (the stories both runs finished); episodes: {episodes}")
     print("identical, but for the wall time" if diff is None else f"first difference: {diff}")
