@@ -484,7 +484,25 @@ def read_yaml_file(path: Path, damaged: str = "") -> Any:
         raise ConfigError(f"{path}: not a text file in UTF-8 (byte {e.start}){damaged}") from None
 
 
-def _load_yaml(path: Path, seen: tuple[Path, ...] = ()) -> dict:
+def _leaves(data: dict, prefix: str = ""):
+    """The dotted keys of a config mapping's values (`agent.hidden`, `seed`)."""
+    for k, v in data.items():
+        if isinstance(v, dict) and v:
+            yield from _leaves(v, f"{prefix}{k}.")
+        else:
+            yield f"{prefix}{k}"
+
+
+def _origin_of(message: str, origin: dict[str, Path]) -> Path | None:
+    """The file that set the key a config error begins with (`seed: must be >= 0`), if a
+    file of the chain set it."""
+    key = message.split(":", 1)[0]
+    if key in origin:
+        return origin[key]
+    return next((where for k, where in origin.items() if k.startswith(f"{key}.")), None)
+
+
+def _load_yaml(path: Path, seen: tuple[Path, ...] = (), origin: dict | None = None) -> dict:
     path = path.resolve()
     if path in seen:
         raise ConfigError(f"base: {path} includes itself")
@@ -498,15 +516,19 @@ def _load_yaml(path: Path, seen: tuple[Path, ...] = ()) -> dict:
         _known_keys(Config, {k: v for k, v in data.items() if k != "base"})
     except ConfigError as e:
         raise ConfigError(f"{path}: {e}") from None
-    return _with_base(data, path, seen)
+    return _with_base(data, path, seen, origin)
 
 
-def _with_base(data: dict, path: Path | None, seen: tuple[Path, ...] = ()) -> dict:
-    """`data` over the config its `base:` names (a file beside `path`, or any config)."""
+def _with_base(data: dict, path: Path | None, seen: tuple[Path, ...] = (),
+               origin: dict | None = None) -> dict:
+    """`data` over the config its `base:` names (a file beside `path`, or any config); with
+    `origin`, each key's file goes in it (`_origin_of`: a bad value's error names its file)."""
     data = dict(data)
     base = data.pop("base", None)
     where = f"{path}: " if path is not None else ""
     if base is None:
+        if origin is not None and path is not None:
+            origin.update(dict.fromkeys(_leaves(data), path))
         return data
     if not isinstance(base, str | Path) or not str(base).strip():
         raise ConfigError(f"{where}base: expected the name or path of one config, got "
@@ -520,7 +542,11 @@ def _with_base(data: dict, path: Path | None, seen: tuple[Path, ...] = ()) -> di
             base_path = resolve_config_path(base)
         except ConfigError as e:
             raise ConfigError(f"{where}base: {e}") from None
-    return _merge(_load_yaml(base_path, seen + ((path,) if path is not None else ())), data)
+    merged = _merge(_load_yaml(base_path, seen + ((path,) if path is not None else ()), origin),
+                    data)
+    if origin is not None and path is not None:  # (after the base's: this file's win)
+        origin.update(dict.fromkeys(_leaves(data), path))
+    return merged
 
 
 def parse_override(text: str) -> dict:
@@ -597,18 +623,27 @@ def load_config(source: str | Path | dict | None = None, overrides: list[str] = 
             raise ConfigError(f"--set {show(text)}: base names the config a YAML file builds "
                               "on; give that config itself, as CONFIG (e.g. `train quick`)")
     _check_set_once(overrides, sets)
+    origin: dict[str, Path] = {}  # which file set each key
     if source is None:                                   # would else be read as the config
         data: dict = {}
     elif isinstance(source, dict):
-        data = _with_base(source, None)
+        data = _with_base(source, None, origin=origin)
     elif isinstance(source, str | os.PathLike):
-        data = _load_yaml(resolve_config_path(source))
+        data = _load_yaml(resolve_config_path(source), origin=origin)
     else:
         raise TypeError(f"source: a packaged config's name, a YAML file's path or a dict, got "
                         f"{type(source).__name__}")
     for override in sets:
         data = _merge(data, override)
-    return from_dict(data)
+        for key in _leaves(override):  # (its error names --set's key already)
+            origin.pop(key, None)
+    try:
+        return from_dict(data)
+    except ConfigError as e:
+        where = _origin_of(str(e), origin)
+        if where is None:
+            raise
+        raise ConfigError(f"{where}: {e}") from None
 
 
 def from_dict(data: dict) -> Config:

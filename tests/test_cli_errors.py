@@ -663,8 +663,26 @@ def test_a_value_that_yaml_aliases_make_huge_is_shown_cut_short(tmp_path, capsys
         f"seed: [&a {ten('1')}, &b {ten('*a')}, &c {ten('*b')}, &d {ten('*c')}, {ten('*d')}]\n")
     assert main(["layout", str(tmp_path / "bomb.yaml")]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("arm-reach layout: error: seed: expected int, got [[1, 1,"), err
-    assert len(err) < 400, len(err)
+    assert err.startswith(f"arm-reach layout: error: {tmp_path / 'bomb.yaml'}: seed: expected "
+                          "int, got [[1, 1,"), err
+    assert len(err) < 400 + len(str(tmp_path)), len(err)
+
+
+def test_a_bad_value_names_the_file_of_the_chain_that_set_it(tmp_path, capsys):
+    """An unknown key names its file; a bad value did not, though it may come from a base
+    three files down. The file named is the one whose value won: a child over its base, and
+    --set over both (its message names --set's key)."""
+    (tmp_path / "neg.yaml").write_text("base: smoke\nseed: -1\nagent:\n  gamma: 2.0\n")
+    (tmp_path / "child.yaml").write_text("base: neg.yaml\nagent:\n  gamma: 0.9\n")
+    assert main(["layout", str(tmp_path / "child.yaml")]) == 2
+    assert capsys.readouterr().err == (f"arm-reach layout: error: {tmp_path / 'neg.yaml'}: seed: "
+                                       "must be >= 0, got -1\n")
+    (tmp_path / "child.yaml").write_text("base: neg.yaml\nseed: 3\nagent:\n  gamma: 3.0\n")
+    assert main(["layout", str(tmp_path / "child.yaml")]) == 2
+    assert capsys.readouterr().err.startswith(
+        f"arm-reach layout: error: {tmp_path / 'child.yaml'}: agent.gamma: ")
+    assert main(["layout", str(tmp_path / "child.yaml"), "--set", "agent.gamma=4.0"]) == 2
+    assert capsys.readouterr().err.startswith("arm-reach layout: error: agent.gamma: ")
 
 
 @pytest.mark.parametrize("early", [True, False])
