@@ -118,8 +118,13 @@ def cmd_train(args: argparse.Namespace) -> int:
     made = not args.resume and not run_dir.exists()
     emptied = not args.resume and run_dir.is_dir() and not any(run_dir.iterdir())
     try:
-        train(config, run_dir, resume=bool(args.resume), on_episode=on_episode,
-              on_story=on_story)
+        try:
+            train(config, run_dir, resume=bool(args.resume), on_episode=on_episode,
+                  on_story=on_story)
+        except ImportError as e:  # a Ctrl-C while a library loaded: a Ctrl-C, below
+            if (stop := _as_interrupt(e)) is None:
+                raise
+            raise stop from None
     except Exception as e:
         ours = isinstance(e, (TrainingDiverged, NativeBuildError))  # made with one message
         if isinstance(e, (NativeBuildError, MachineLacks)) and args.resume:
@@ -137,9 +142,7 @@ def cmd_train(args: argparse.Namespace) -> int:
             raise type(e)(f"{e}; no story had finished, and {run_dir} was left as it was "
                           "found") from None
         raise
-    except (KeyboardInterrupt, ImportError) as e:
-        if (e := _as_interrupt(e)) is None:
-            raise
+    except KeyboardInterrupt as e:
         for b in bars:
             b.close()
         if (run_dir / "config.yaml").is_file():

@@ -484,22 +484,26 @@ def read_yaml_file(path: Path, damaged: str = "") -> Any:
         raise ConfigError(f"{path}: not a text file in UTF-8 (byte {e.start}){damaged}") from None
 
 
-def _leaves(data: dict, prefix: str = ""):
-    """The dotted keys of a config mapping's values (`agent.hidden`, `seed`)."""
-    for k, v in data.items():
-        if isinstance(v, dict) and v:
-            yield from _leaves(v, f"{prefix}{k}.")
-        else:
-            yield f"{prefix}{k}"
+def _claim(origin: dict, data: dict, where: Path | None) -> None:
+    """Record in `origin` that `where` (a file; None: a dict or --set, which name themselves)
+    set each key of `data`, in place of whatever set it, or the keys under it, before."""
+    for key in _leaves(data):
+        for k in [k for k in origin if k == key or k.startswith(f"{key}.")]:
+            del origin[k]
+        if where is not None:
+            origin[key] = where
 
 
 def _origin_of(message: str, origin: dict[str, Path]) -> Path | None:
     """The file that set the key a config error begins with (`seed: must be >= 0`), if a
-    file of the chain set it."""
+    file of the chain set it, and set every other key the message names (`agent.batch_size:
+    must be <= memory.capacity` is not the file's alone when --set gave the capacity)."""
     key = message.split(":", 1)[0]
-    if key in origin:
-        return origin[key]
-    return next((where for k, where in origin.items() if k.startswith(f"{key}.")), None)
+    where = origin.get(key)
+    named = set(re.findall(r"\b[a-z_]+(?:\.[a-z_]+)+\b", message)) - {key}
+    if where is None or any(origin.get(k) != where for k in named):
+        return None
+    return where
 
 
 def _load_yaml(path: Path, seen: tuple[Path, ...] = (), origin: dict | None = None) -> dict:
@@ -527,25 +531,26 @@ def _with_base(data: dict, path: Path | None, seen: tuple[Path, ...] = (),
     base = data.pop("base", None)
     where = f"{path}: " if path is not None else ""
     if base is None:
-        if origin is not None and path is not None:
-            origin.update(dict.fromkeys(_leaves(data), path))
+        if origin is not None:
+            _claim(origin, data, path)
         return data
     if not isinstance(base, str | Path) or not str(base).strip():
         raise ConfigError(f"{where}base: expected the name or path of one config, got "
                           f"{show(base)}")
     base = os.path.expanduser(base)  # `base: ~/configs/mine.yaml`, as a shell would have it
     base_path = path.parent / base if path is not None else Path(base)
-    if base_path.is_dir():
-        raise ConfigError(f"{where}base: {base_path} is a folder, where a config file belongs")
     if not base_path.is_file():
         try:
             base_path = resolve_config_path(base)
         except ConfigError as e:
+            if base_path.is_dir():  # (a packaged config of the name is not hidden by it)
+                raise ConfigError(f"{where}base: {base_path} is a folder, where a config file "
+                                  "belongs") from None
             raise ConfigError(f"{where}base: {e}") from None
     merged = _merge(_load_yaml(base_path, seen + ((path,) if path is not None else ()), origin),
                     data)
-    if origin is not None and path is not None:  # (after the base's: this file's win)
-        origin.update(dict.fromkeys(_leaves(data), path))
+    if origin is not None:  # (after the base's: this file's win)
+        _claim(origin, data, path)
     return merged
 
 
@@ -635,8 +640,7 @@ def load_config(source: str | Path | dict | None = None, overrides: list[str] = 
                         f"{type(source).__name__}")
     for override in sets:
         data = _merge(data, override)
-        for key in _leaves(override):  # (its error names --set's key already)
-            origin.pop(key, None)
+        _claim(origin, override, None)  # (its error names --set's key already)
     try:
         return from_dict(data)
     except ConfigError as e:

@@ -62,10 +62,13 @@ def _packaged(arm: str) -> str | None:
     package's assets), or None."""
     if arm in asset_names():
         return arm
-    path = Path(arm).expanduser()
-    mine = data_dir("assets") / path.name
-    if path.suffix == ".xml" and path.is_file() and mine.is_file() and path.samefile(mine):
-        return path.stem
+    try:
+        path = Path(arm).expanduser()
+        mine = data_dir("assets") / path.name
+        if path.suffix == ".xml" and path.is_file() and mine.is_file() and path.samefile(mine):
+            return path.stem
+    except (RuntimeError, OSError):  # `~nosuchuser/a.xml`: env.arm's own check names it
+        pass
     return None
 
 

@@ -302,7 +302,7 @@ def _check_values(d: Path, n: int, r: dict, config) -> None:
     limits = [("solved", r["solved"] in ("0", "1"), "0 or 1"),
               ("steps", steps <= episodes * longest,
                f"at most episodes x env.max_steps ({episodes:,} x {longest})"),
-              ("wall_s", 0 <= float(r["wall_s"]) < math.inf, "a time in seconds, 0 or more")]
+              ("wall_s", float(r["wall_s"]) >= 0, "a time in seconds, 0 or more")]  # (finite)
     limits += [(k, r[k] == "" or 0 <= float(r[k]) <= 1, "from 0 to 1, or empty")
                for k in ("reliability", "train_success", "test_success")]
     if r["solved"] == "0":  # an unsolved story ends at its first episode past a cap

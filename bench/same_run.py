@@ -61,7 +61,7 @@ def compare_members(a: Path, b: Path) -> None:
     if not names:
         raise SystemExit(f"{a} and {b}: no member folder (with a stories.csv) in both")
     same = stories = 0
-    walls, steps = [0.0, 0.0], 0
+    walls, steps = [0.0, 0.0], [0, 0]
     for name in names:
         n, episodes, diff = compare_runs(a / name, b / name)
         print(f"{name}: {n} stories, {episodes} episodes: "
@@ -70,13 +70,13 @@ def compare_members(a: Path, b: Path) -> None:
         same += diff is None
         for i, d in enumerate((a, b)):
             s, w = rate(d / name, n)
+            steps[i] += s
             walls[i] += w
-        steps += s
-    print(f"{same} of {len(names)} members identical over {stories} member-stories, "
-          f"{steps:,} learning steps")
-    for d, w in zip((a, b), walls):
-        print(f"{d}: {w:,.0f} s of those stories' wall time ({w / 3600:.2f} h), "
-              f"{steps / w:,.0f} learning steps/s per member" if w > 0 else f"{d}: no wall time")
+    print(f"{same} of {len(names)} members identical over {stories} member-stories")
+    for d, s, w in zip((a, b), steps, walls):
+        print(f"{d}: {s:,} learning steps in {w:,.0f} s of those stories' wall time "
+              f"({w / 3600:.2f} h), {s / w:,.0f} learning steps/s per member" if w > 0
+              else f"{d}: no wall time")
     if walls[1] > 0:
         print(f"wall time, the first against the second: {walls[0] / walls[1]:.3f}")
 

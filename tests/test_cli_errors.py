@@ -10,7 +10,7 @@ import pytest
 from conftest import unstable_arm
 
 from arm_reach.cli import main
-from arm_reach.config import dump_config, load_config
+from arm_reach.config import ConfigError, dump_config, load_config
 from arm_reach.resources import data_dir
 
 AGENTS = data_dir("agents")
@@ -683,6 +683,24 @@ def test_a_bad_value_names_the_file_of_the_chain_that_set_it(tmp_path, capsys):
         f"arm-reach layout: error: {tmp_path / 'child.yaml'}: agent.gamma: ")
     assert main(["layout", str(tmp_path / "child.yaml"), "--set", "agent.gamma=4.0"]) == 2
     assert capsys.readouterr().err.startswith("arm-reach layout: error: agent.gamma: ")
+    # a key whose error names another key is the file's only if the file set both
+    (tmp_path / "small.yaml").write_text("base: smoke\nmemory:\n  capacity: 8\n")
+    with pytest.raises(ConfigError) as e:
+        load_config(tmp_path / "small.yaml")
+    assert str(e.value).startswith("agent.batch_size: must be <= memory.capacity (8)")
+    (tmp_path / "small.yaml").write_text("base: smoke\nmemory:\n  capacity: 8\nagent:\n"
+                                         "  batch_size: 9\n")
+    with pytest.raises(ConfigError) as e:
+        load_config(tmp_path / "small.yaml")
+    assert str(e.value).startswith(f"{tmp_path / 'small.yaml'}: agent.batch_size: must be <=")
+    for source, sets in (({"base": "smoke", "story": {"count": 0}}, []),  # a dict names itself
+                         ("smoke", ["agent=5"])):                       # and --set a section
+        with pytest.raises(ConfigError) as e:
+            load_config(source, sets)
+        assert not str(e.value).startswith("/"), str(e.value)
+    (tmp_path / "paper").mkdir()  # a folder beside does not hide the packaged config
+    (tmp_path / "mine.yaml").write_text("base: paper\nseed: 4\n")
+    assert load_config(tmp_path / "mine.yaml") == load_config("paper", ["seed=4"])
 
 
 @pytest.mark.parametrize("early", [True, False])
@@ -1149,11 +1167,24 @@ def test_ctrl_c_while_an_extension_module_imports_is_one_line(tmp_path, capsys, 
         def __getattr__(self, name):
             cut_short()
 
+    import arm_reach.training.run as run_module
     monkeypatch.setitem(sys.modules, "arm_reach.training.run", Importing("arm_reach.training.run"))
     assert main(["train", "smoke", "--out", str(tmp_path / "run")]) == 130
     assert capsys.readouterr().err == ("interrupted before the run directory was made; nothing "
                                        "to resume\n")
     assert not (tmp_path / "run").exists()
+    monkeypatch.setitem(sys.modules, "arm_reach.training.run", run_module)  # the real one
+
+    def begun_then_cut_short(config, run_dir, **_):  # a library loaded inside train()
+        run_dir.mkdir()
+        (run_dir / "config.yaml").write_text(dump_config(config))
+        cut_short()
+
+    monkeypatch.setattr(run_module, "train", begun_then_cut_short)
+    assert main(["train", "smoke", "--out", str(tmp_path / "begun")]) == 130
+    assert capsys.readouterr().err == (f"interrupted; resume with: arm-reach train --resume "
+                                       f"{tmp_path / 'begun'} (the story in progress starts "
+                                       "again)\n")
     monkeypatch.setattr(cli, "build_parser", cut_short)
     assert main(["train", "smoke"]) == 130
     assert capsys.readouterr().err == "interrupted before the command began; nothing to resume\n"

@@ -142,6 +142,29 @@ def test_values_no_run_writes_are_refused(comparison, key, value, allowed):
     assert not (comparison / "results.md").exists()
 
 
+def test_the_caps_bound_only_an_unsolved_story(tmp_path):
+    """An unsolved story ends at its first episode past a cap: below story.max_steps +
+    env.max_steps steps, at most story.max_episodes episodes. A solved one runs its fine-tune
+    episodes past the cap."""
+    from arm_reach.report import _check_values
+    config = load_config("smoke", ["story.max_steps=500", "env.max_steps=100"])  # 12 episodes
+
+    def row(solved, steps, episodes):
+        return {"solved": str(solved), "steps": str(steps), "episodes": str(episodes),
+                "wall_s": "1.5", "reliability": "", "train_success": "", "test_success": ""}
+
+    for ok in (row(0, 599, 6), row(0, 550, 12), row(1, 1300, 13)):
+        _check_values(tmp_path, 1, ok, config)
+    for bad, key, allowed in ((row(0, 600, 6), "steps", "below story.max_steps + env.max_steps "
+                               "(500 + 100) unsolved"),
+                              (row(0, 1300, 13), "episodes", "at most story.max_episodes (12) "
+                               "unsolved")):
+        with pytest.raises(ValueError) as e:
+            _check_values(tmp_path, 1, bad, config)
+        assert str(e.value) == (f"{tmp_path}/stories.csv: story 1 has {key} {bad[key]}, where a "
+                                f"run of its config writes {allowed}: the file is damaged")
+
+
 def test_median_run_is_the_lower_middle_by_test_success(comparison):
     from arm_reach.report import load_runs
     runs = load_runs(comparison)
