@@ -59,7 +59,7 @@ def open_agent(path: Path, arm: str | None = None) -> tuple[DDPG, Config, ArmPhy
     check_agent_of_run(path, config, frozenset() if arm is None else frozenset({"env.arm"}))
     trained_at = config.env.arm
     if arm is not None:
-        if not isinstance(model, dict) or "digest" not in model:
+        if model is None:  # (`read_agent` refuses a model entry that is not two strings)
             raise ValueError(f"--arm: {path} holds no digest of the model it was trained on "
                              "(written before arm-reach kept one), so another arm file cannot "
                              f"be checked against it; put the MJCF back at {config.env.arm}")
@@ -74,11 +74,11 @@ def open_agent(path: Path, arm: str | None = None) -> tuple[DDPG, Config, ArmPhy
                  if isinstance(e, FileNotFoundError) else "")
         raise ConfigError(f"{path}: the agent's config: {e}{moved}") from None
     now = model_digest(config.env.arm, physics)
-    if arm is not None and model.get("mujoco") != now["mujoco"]:
-        raise ConfigError(f"--arm: {path} was written under MuJoCo {model.get('mujoco')}, this "
+    if arm is not None and model["mujoco"] != now["mujoco"]:
+        raise ConfigError(f"--arm: {path} was written under MuJoCo {model['mujoco']}, this "
                           f"is {now['mujoco']}, so whether {arm} is its model cannot be checked; "
                           f"drop --arm (with the MJCF file at {trained_at}, the "
-                          f"agent runs with a warning), or use MuJoCo {model.get('mujoco')}")
+                          f"agent runs with a warning), or use MuJoCo {model['mujoco']}")
     if arm is not None and model["digest"] != now["digest"]:
         raise ConfigError(f"--arm: {arm} is not the model {path} was trained on: its compiled "
                           f"model differs (digest {model['digest']} there, {now['digest']} "
