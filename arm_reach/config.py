@@ -383,6 +383,10 @@ def _convert(tp: Any, value: Any, key: str) -> Any:
             raise ConfigError(f"{key}: must be a finite number, got an integer of about "
                               f"{_digits(value)} digits") from None
     if tp is int and isinstance(value, float) and value.is_integer():
+        if abs(value) >= 2**53:  # from 2**53 on, a float may not be the integer written
+            raise ConfigError(f"{key}: {value:g} is written as a float, which holds every "
+                              "whole number exactly only below 2**53 (9,007,199,254,740,992); "
+                              "write it as an integer, without a point or an exponent")
         return int(value)  # 1e6 written for a count
     if tp in (int, str, bool) and type(value) is tp:
         return value

@@ -364,6 +364,14 @@ def _numpy_globals() -> list:
             np.ndarray, np.dtype, *{type(np.dtype(k)) for k in kinds}]
 
 
+def _holds_pickle(f) -> bool:
+    """Whether a zip archive holds the `data.pkl` that torch.save writes in its one folder."""
+    try:
+        return any(name.endswith("/data.pkl") for name in zipfile.ZipFile(f).namelist())
+    except (zipfile.BadZipFile, OSError):
+        return True  # torch's own reader names the damage
+
+
 def load_torch(path: Path | str, what: str, map_location: str = "cpu") -> Any:
     """A torch file this library wrote (an agent or a checkpoint), loaded without running code
     from it: tensors, numpy arrays and plain data only. A missing file, a folder, a file that
@@ -382,12 +390,16 @@ def load_torch(path: Path | str, what: str, map_location: str = "cpu") -> Any:
             raise ValueError(f"{path}: not {what}: not a torch file (a zip archive), or a "
                              "damaged one")
         f.seek(0)
+        if not _holds_pickle(f):  # another zip archive (an empty one, a folder zipped)
+            raise ValueError(f"{path}: not {what}: a zip archive, but not a torch file (it "
+                             "holds no data.pkl)")
+        f.seek(0)
         try:
             with warnings.catch_warnings(), torch.serialization.safe_globals(_numpy_globals()):
                 warnings.simplefilter("ignore")
                 return torch.load(f, map_location=map_location, weights_only=True)
         except pickle.UnpicklingError as e:
-            if "Weights only load failed" not in str(e):
+            if "Weights only load failed" not in str(e) or "Unsupported operand" in str(e):
                 raise ValueError(f"{path}: not {what} (damaged: {e})") from None
             raise ValueError(f"{path}: not {what}: it holds objects other than tensors, arrays "
                              "and plain data, and loading it could run code, so it was refused"

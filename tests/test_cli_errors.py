@@ -4,6 +4,7 @@ input, 4: no OpenGL), no traceback, and nothing left behind."""
 import os
 import subprocess
 import sys
+import zipfile
 from pathlib import Path
 
 import pytest
@@ -123,6 +124,7 @@ def case(tmp_path):
     (src / "dup.yaml").write_text("agent:\n  gamma: 0.9\n  gamma: 0.8\n")
     (src / "listkey.yaml").write_text("? [1, 2]\n: 3\n")
     (src / "junk.pt").write_text("not a torch file\n")
+    zipfile.ZipFile(src / "empty.zip", "w").close()  # a zip archive, but no torch file
     (src / "d.yaml").mkdir()
     os.mkfifo(src / "fifo.json")
     (src / "dangling").symlink_to(tmp_path / "nowhere")
@@ -373,6 +375,9 @@ CASES = [  # (argv, exit code, what the message must name)
     (["train", "smoke", "--out", "{tmp}/run", "--set", "curriculum.window=1180591620717411303424"],
      2, "curriculum.window: must be a 64-bit integer (at most 9,223,372,036,854,775,807 in "
      "size), got an integer of about 22 digits"),
+    (["train", "smoke", "--out", "{tmp}/run", "--set", "seed=9007199254740993.0"], 2,
+     "seed: 9.0072e+15 is written as a float, which holds every whole number exactly only "
+     "below 2**53 (9,007,199,254,740,992); write it as an integer"),  # not seed 2**53 instead
     (["train", "smoke", "--out", "{tmp}/run", "--set", "env.control_timestep=0.003"], 2,
      "env.control_timestep: 0.003 s is not a whole number of arm_2dof's <option timestep> "
      "0.002 s; allowed are 0.002, 0.004, 0.006, ..."),
@@ -429,6 +434,9 @@ CASES = [  # (argv, exit code, what the message must name)
      "exists and is not empty; it is not a run directory (no config.yaml)"),
     (["evaluate", "{in}/junk.pt", "--out", "{tmp}/e.json"], 2,
      "junk.pt: not an arm-reach agent: not a torch file (a zip archive), or a damaged one"),
+    (["evaluate", "{in}/empty.zip", "--out", "{tmp}/e.json"], 2,
+     "empty.zip: not an arm-reach agent: a zip archive, but not a torch file (it holds no "
+     "data.pkl)"),
     # a --set value split by the shell at its space, or left empty by an unset variable
     (["train", "--set", "agent.hidden=[400,", "400]", "--out", "{tmp}/run"], 2,
      "the value is not valid YAML (line 1, column 6: expected the node content, but found "
