@@ -548,7 +548,7 @@ def test_impossible_configs_are_refused(override, needle):
         load_config("smoke", [override])
 
 
-def test_the_shipped_agent_is_found_by_name(tmp_path, capsys):
+def test_the_shipped_agent_is_found_by_name(tmp_path, capsys, monkeypatch):
     from arm_reach.training.evaluate import resolve_agent
     path = resolve_agent("arm_2dof_simplification")
     assert path.name == "arm_2dof_simplification.pt" and path.is_file()
@@ -557,6 +557,12 @@ def test_the_shipped_agent_is_found_by_name(tmp_path, capsys):
     assert config.env.arm == "arm_2dof" and agent.act(np.zeros(7)).shape == (2,)
     with pytest.raises(FileNotFoundError, match="shipped agents are"):
         resolve_agent("no_such_agent")
+    from arm_reach.training.evaluate import evaluate_agent
+    monkeypatch.chdir(tmp_path)  # a finished run here would be read, were '' this folder
+    (tmp_path / "agent.pt").write_bytes(path.read_bytes())
+    with pytest.raises(ValueError, match="'': an empty name; give a run directory"):
+        evaluate_agent("", out=tmp_path / "e.json")
+    assert not (tmp_path / "e.json").exists()
 
 
 def test_a_run_written_before_agent_update_existed_resumes_in_torch(tmp_path):
