@@ -10,6 +10,7 @@ import contextlib
 import dataclasses
 import logging
 import multiprocessing as mp
+import numbers
 import operator
 import os
 import time
@@ -24,6 +25,7 @@ from arm_reach.config import (
     ConfigError,
     checked_config,
     load_config,
+    override_list,
     parse_override,
     sets_key,
 )
@@ -65,6 +67,12 @@ def members(config_source: str | Path, seeds: int, conditions: list[str],
             overrides: list[str] = (), first_seed: int = 0) -> list[Member]:
     """One member per condition and seed first_seed..first_seed+seeds-1; configs are checked
     before any work."""
+    overrides = override_list(overrides)
+    for name, value in (("seeds", seeds), ("first_seed", first_seed)):
+        if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+            raise TypeError(f"{name}: an integer, got {type(value).__name__} {value!r}")
+    if isinstance(conditions, str):
+        raise TypeError(f"conditions: a list of conditions, got the string {conditions!r}")
     bad = [c for c in conditions if c not in CONDITIONS]
     if bad or not conditions or len(set(conditions)) < len(conditions):
         raise ValueError(f"--conditions: allowed are {list(CONDITIONS)}, each at most once, "

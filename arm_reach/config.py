@@ -620,12 +620,19 @@ def _check_set_once(texts: list[str], sets: list[dict]) -> None:
         seen.update(dict.fromkeys(_leaves(override), text))
 
 
-def load_config(source: str | Path | dict | None = None, overrides: list[str] = ()) -> Config:
-    """Build a checked `Config` from a YAML path / packaged name / dict, then `--set` overrides."""
-    overrides = overrides if isinstance(overrides, str) else list(overrides or ())  # (once)
+def override_list(overrides) -> list[str]:
+    """`overrides` as a list of 'key.sub=value' strings (read once: it may be a generator), or
+    a TypeError naming it: a lone string would be read a character at a time."""
+    overrides = overrides if isinstance(overrides, str) else list(overrides or ())
     if isinstance(overrides, str) or not all(isinstance(o, str) for o in overrides):
         raise TypeError(f"overrides: a list of 'key.sub=value' strings, got "
                         f"{type(overrides).__name__} {show(overrides)}")
+    return overrides
+
+
+def load_config(source: str | Path | dict | None = None, overrides: list[str] = ()) -> Config:
+    """Build a checked `Config` from a YAML path / packaged name / dict, then `--set` overrides."""
+    overrides = override_list(overrides)
     sets = [parse_override(text) for text in overrides]  # first: a --set split by the shell
     for text, override in zip(overrides, sets):
         if "base" in override:

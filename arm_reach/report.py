@@ -7,7 +7,6 @@ Every curve is the mean over seeds with a 95 % bootstrap interval (resampling se
 from __future__ import annotations
 
 import math
-import re
 from collections import Counter, defaultdict
 from pathlib import Path
 
@@ -16,14 +15,13 @@ import numpy as np
 from arm_reach.io import EPISODE_COLUMNS as RUN_EPISODES
 from arm_reach.io import STORY_COLUMNS as RUN_STORIES
 from arm_reach.io import atomic_write_text, check_out, is_run_dir, read_csv
+from arm_reach.training.rundir import MEMBER_NAME as _NAME
+from arm_reach.training.rundir import check_name, run_name
 
 FIGURES = ("figure4_target_size.png", "figure5_train_success.png", "figure6_test_success.png",
            "figure7_cum_steps.png", "figure8_reliability.png", "figure9_solved.png")
 COLORS = {"baseline": "tab:gray", "simplification": "tab:blue"}
 RESAMPLES = 2000  # of the seeds, for every bootstrap interval
-# a comparison's members: CONDITION_seedN, for compare's two conditions (not any *_seedN: a
-# folder of train's outputs, such as jaco_baseline_seed0, is not a comparison)
-_NAME = re.compile(rf"^(?P<condition>{'|'.join(COLORS)})_seed(?P<seed>\d+)$")
 
 
 # the columns the report reads (a run of an earlier version may have had fewer of the others)
@@ -60,23 +58,6 @@ def check_run(d: Path, config) -> None:
     error naming the file if they are damaged, or fall short of a finished run's stories.
     `config` is the run's (its config.yaml, read already)."""
     _check_rows(_load_run(Path(d)), config)
-
-
-def run_name(name: str) -> bool:
-    """Whether a folder name is a comparison member's (CONDITION_seedN)."""
-    return _NAME.match(name) is not None
-
-
-def check_name(d: Path, config) -> None:
-    """Refuse a member folder whose name (CONDITION_seedN, all that the report and compare
-    read it by) says another condition or seed than its config: a folder copied or renamed
-    by hand would count as another member."""
-    c, seed = config.curriculum.condition, config.seed
-    if _NAME.match(d.name) and d.name != f"{c}_seed{seed}":  # (baseline_seed07 is not 7's)
-        from arm_reach.config import ConfigError
-        raise ConfigError(f"{d}: its config.yaml is of condition {c!r} and seed {seed}, not "
-                          f"what the folder's name says; rename it {c}_seed{seed}, or move it "
-                          "out (a copy of another member?)")
 
 
 def comparison_dir(path: str | Path) -> Path:

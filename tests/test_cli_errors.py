@@ -429,6 +429,12 @@ CASES = [  # (argv, exit code, what the message must name)
     (["report", "{in}/lost_episodes"], 2,
      "episodes.csv: holds 1 episodes of story 1, but stories.csv counts 2"),
     (["report", "{in}/lost_story"], 2, "stories.csv: its stories are not 1 to 2 in order"),
+    # a new run in a folder named as a comparison's member of another condition or seed,
+    # which report, compare and export would refuse only after the training
+    (["train", "smoke", "--out", "{tmp}/cmp/baseline_seed7"], 2,
+     "--out: {tmp}/cmp/baseline_seed7 is named as a comparison's member of condition "
+     "'baseline' and seed 7, but the config is of condition 'simplification' and seed 0; give "
+     "--set curriculum.condition=baseline and --seed 7, or another --out"),
     # a folder that is not a run, and a file that is not a torch file
     (["train", "smoke", "--out", "{in}/cut_short"], 2,
      "exists and is not empty; it is not a run directory (no config.yaml)"),

@@ -8,6 +8,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 from conftest import assert_same_agent, unstable_arm, without_wall
@@ -161,6 +162,15 @@ def test_members_refuse_a_bad_override():
     """(The CLI's bad arguments to `compare` are among test_cli_errors' cases.)"""
     with pytest.raises(ConfigError, match=re.escape("agent.bogus: unknown key")):
         members("smoke", 1, ["baseline"], ["agent.bogus=1"])
+    # arguments of the wrong type, named (a lone string was read a character at a time)
+    for args, needle in [(("smoke", 1, ["baseline"], "agent.tau=0.1"), "overrides: a list of"),
+                         (("smoke", "2", ["baseline"]), "seeds: an integer, got str '2'"),
+                         (("smoke", True, ["baseline"]), "seeds: an integer, got bool True"),
+                         (("smoke", 1, "baseline"), "conditions: a list of conditions"),
+                         (("smoke", 1, ["baseline"], [], 1.0), "first_seed: an integer")]:
+        with pytest.raises(TypeError, match=re.escape(needle)):
+            members(*args)
+    assert [m.config.seed for m in members("smoke", np.int64(2), ["baseline"])] == [0, 1]
 
 
 def test_members_start_begun_first_then_seed_by_seed(tmp_path):

@@ -75,7 +75,7 @@ from arm_reach.resources import arm_key, asset_names, physical_memory, resolve_a
 from arm_reach.training.batched import drive_batched
 from arm_reach.training.evaluation import Evaluator
 from arm_reach.training.recording import save_traces
-from arm_reach.training.rundir import load_run_config, run_config
+from arm_reach.training.rundir import check_new_name, load_run_config, run_config, run_name
 from arm_reach.training.stories import Learner, Requests, drive, run_story
 
 log = logging.getLogger(__name__)
@@ -226,7 +226,6 @@ def moved_arm(run_dir: Path, config: Config, arm: str) -> Config:
     rewrites config.yaml: refused unless `arm` compiles to the model its last checkpoint was
     trained on, under the same MuJoCo version. The agent files written before keep the old
     path: `evaluate` and `video` take --arm for them."""
-    from arm_reach.report import run_name
     if config.env.arm in asset_names():
         raise ConfigError(f"--arm: the run in {run_dir} was trained on the packaged arm "
                           f"{config.env.arm!r}, which does not move; drop --arm")
@@ -413,6 +412,7 @@ def _check_new(run_dir: Path, config: Config) -> None:
                 hint = (f"it holds a run of another config ({describe(changed, 1)}): give a new "
                         "--out for this one (--resume continues that run, with its own config)")
         raise RunExistsError(f"{run_dir} exists and is not empty; {hint}")
+    check_new_name(run_dir, config)
     check_sizes(config)
 
 

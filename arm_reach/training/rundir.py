@@ -4,10 +4,57 @@ without torch or MuJoCo)."""
 
 from __future__ import annotations
 
+import re
+import typing
 from pathlib import Path
 
-from arm_reach.config import Config, ConfigError, describe, differences, from_dict, read_yaml_file
+from arm_reach.config import (
+    Config,
+    ConfigError,
+    CurriculumConfig,
+    describe,
+    differences,
+    from_dict,
+    read_yaml_file,
+)
 from arm_reach.io import RUN_FILES, runs_in
+
+CONDITIONS = typing.get_args(typing.get_type_hints(CurriculumConfig)["condition"])
+# a comparison's members: CONDITION_seedN, for compare's two conditions (not any *_seedN: a
+# folder of train's outputs, such as jaco_baseline_seed0, is not a comparison)
+MEMBER_NAME = re.compile(rf"^(?P<condition>{'|'.join(CONDITIONS)})_seed(?P<seed>\d+)$")
+
+
+def run_name(name: str) -> bool:
+    """Whether a folder name is a comparison member's (CONDITION_seedN)."""
+    return MEMBER_NAME.match(name) is not None
+
+
+def check_name(d: Path, config: Config) -> None:
+    """Refuse a member folder whose name (CONDITION_seedN, all that the report and compare
+    read it by) says another condition or seed than its config: a folder copied or renamed
+    by hand would count as another member."""
+    c, seed = config.curriculum.condition, config.seed
+    if run_name(d.name) and d.name != f"{c}_seed{seed}":  # (baseline_seed07 is not 7's)
+        raise ConfigError(f"{d}: its config.yaml is of condition {c!r} and seed {seed}, not "
+                          f"what the folder's name says; rename it {c}_seed{seed}, or move it "
+                          "out (a copy of another member?)")
+
+
+def check_new_name(run_dir: Path, config: Config) -> None:
+    """Refuse a new run whose folder is named as a comparison's member (CONDITION_seedN) of
+    another condition or seed than its config: report, compare and export would refuse it
+    after the training (`check_name`), so it is said before."""
+    m = MEMBER_NAME.match(Path(run_dir).resolve().name)
+    c, seed = config.curriculum.condition, config.seed
+    if m and (m["condition"], m["seed"]) != (c, str(seed)):
+        want = [f"--set curriculum.condition={m['condition']}"] * (m["condition"] != c) + [
+            f"--seed {int(m['seed'])}"] * (m["seed"] != str(seed))
+        fix = (f"give {' and '.join(want)}, or another --out" if str(int(m["seed"])) == m["seed"]
+               else "another --out (a member's seed is written without leading zeros)")
+        raise ConfigError(f"--out: {run_dir} is named as a comparison's member of condition "
+                          f"{m['condition']!r} and seed {m['seed']}, but the config is of "
+                          f"condition {c!r} and seed {seed}; {fix}")
 
 
 def run_config(data: dict) -> Config:
