@@ -30,7 +30,7 @@ from arm_reach.config import (
     sets_key,
 )
 from arm_reach.errors import TrainingDiverged, WorkerLost
-from arm_reach.io import drop_unbegun, is_run_dir
+from arm_reach.io import drop_unbegun, is_run_dir, user_path
 
 log = logging.getLogger(__name__)
 
@@ -364,7 +364,7 @@ def compare(todo: list[Member], out: Path, workers: int = 2, backend: str = "loc
     """Run every member that is not finished; returns the wall seconds it took. With
     `lockstep`, the members train in `workers` lockstep groups (one batched agent each); with
     one worker, in this process."""
-    out = Path(out)
+    out = user_path(out, "out")
     if lockstep and backend != "local":
         raise ValueError("--lockstep runs on this machine: use it with --backend local")
     if backend not in ("local", "ray"):

@@ -9,7 +9,7 @@ import platform
 import time
 from pathlib import Path
 
-from arm_reach.io import atomic_write_files, check_out, json_safe, read_json
+from arm_reach.io import atomic_write_files, check_out, json_safe, read_json, user_path
 from arm_reach.report import load_comparison, median_run, run_name
 
 
@@ -86,7 +86,7 @@ def export(comparison: Path, condition: str, out: Path, member: str | None = Non
     for beside in (out.with_suffix(".yaml"), out.with_suffix(".json")):
         check_out(beside, "--out")  # all three are checked before any is written
     check_replaceable(out)
-    run, pool = choose(Path(comparison), condition, member)
+    run, pool = choose(user_path(comparison, "comparison"), condition, member)
     agent_file = run["dir"] / "agent.pt"
     # a damaged agent file, or one of another run, fails here, before anything is written
     _, agent_config = load_agent(agent_file)

@@ -165,18 +165,29 @@ def _run_of(path: Path) -> Path | None:
     return None
 
 
+def user_path(path: Path | str, name: str) -> Path:
+    """`path` as a Path with a leading "~" read as the home folder, as a shell (and the CLI)
+    would have it: a folder named "~" is never meant. Anything but a str or a path is a
+    TypeError naming the argument."""
+    if isinstance(path, bytes) or not isinstance(path, str | os.PathLike):
+        raise TypeError(f"{name}: a path (a str or a pathlib.Path), got "
+                        f"{type(path).__name__} {path!r}")
+    return Path(os.path.expanduser(path))
+
+
 def check_out(path: Path | str, flag: str, folder: bool = False,
               reads: tuple[Path | str, ...] = (), suffix: str | None = None) -> Path:
     """Refuse, before any work, an output path that cannot be written: a folder where a file is
     wanted (or a file where a folder is), a parent that is a file or cannot be written, an
     empty path, a file path ending in "/", one of a run directory's own files, a file the
     command reads (`reads`), or a name that does not end in `suffix`. Returns the path."""
+    user_path(path, flag)  # (its type)
     if not str(path).strip():
         raise ValueError(f"{flag}: an empty path; give a {'folder' if folder else 'file'}")
     if not folder and str(path).endswith(("/", os.sep)):
         raise ValueError(f"{flag}: {path} ends in '/', the name of a folder; give the path "
                          "of a file")
-    path = Path(path)
+    path = user_path(path, flag)
     for p in (path, *path.parents):  # (a link in a parent would fail only at the write)
         if p.is_symlink() and not p.exists():
             raise ValueError(f"{flag}: {p} is a link to {os.readlink(p)}, which does not exist "

@@ -14,7 +14,7 @@ import numpy as np
 
 from arm_reach.io import EPISODE_COLUMNS as RUN_EPISODES
 from arm_reach.io import STORY_COLUMNS as RUN_STORIES
-from arm_reach.io import atomic_write_text, check_out, is_run_dir, read_csv
+from arm_reach.io import atomic_write_text, check_out, is_run_dir, read_csv, user_path
 from arm_reach.training.rundir import MEMBER_NAME as _NAME
 from arm_reach.training.rundir import check_name, run_name
 
@@ -426,8 +426,8 @@ def report(out: Path, figures: Path | None = None, story_for_fig4: int = 1,
            seed: int = 0) -> Path:
     """Draw the figures (`FIGURES`: the paper's 4 to 7, and 8 and 9) and write results.md in
     `out` (the figures in `figures` if given)."""
-    out = Path(out)
-    figures = Path(figures) if figures else out
+    out = user_path(out, "out")
+    figures = user_path(figures, "figures") if figures else out
     if figures != out:
         _check_figures(out, figures)
     runs = load_runs(out)

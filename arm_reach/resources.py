@@ -45,7 +45,7 @@ def resolve_arm(arm: str | Path) -> Path:
     if not str(arm).strip():
         raise ValueError(f"env.arm: empty; allowed are {asset_names()} or a path to an MJCF "
                          "file")
-    path = Path(arm)
+    path = Path(os.path.expanduser(arm))  # (as `arm_key` keeps it)
     if path.suffix == ".xml" or path.exists():
         if path.is_dir():
             raise ValueError(f"env.arm: {path} is a folder; give an MJCF file, or one of "
@@ -67,7 +67,7 @@ def resolve_agent(source: str | Path) -> Path:
     if isinstance(source, str) and not source:  # Path("") is the current folder: not meant
         raise ValueError(f"{source!r}: an empty name; give a run directory, an agent file or "
                          "a shipped agent's name")
-    path = Path(source)
+    path = Path(os.path.expanduser(source))
     if path.is_dir():
         path = path / "agent.pt"
         if not path.is_file():

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from arm_reach.io import check_out
+from arm_reach.io import check_out, user_path
 from arm_reach.render import (
     check_camera,
     check_episodes,
@@ -114,7 +114,7 @@ def curriculum_video(run_dir: Path, story: int, out: Path | None, size: int = 48
     from arm_reach.training.rundir import load_run_config
     check_size(size)
     check_frame_skip(frame_skip)
-    run_dir = Path(run_dir)
+    run_dir = user_path(run_dir, "run_dir")
     config = load_run_config(run_dir)
     path = recording_path(run_dir, story)
     out = check_out(out or Path("videos") / f"{default_name(run_dir / 'agent.pt')}_story{story}"

@@ -232,7 +232,8 @@ def test_kinematic_joints_follow_the_action_exactly_and_have_no_dynamics():
 
 
 @pytest.mark.parametrize("value", [0, -0.05, float("nan"), float("inf"), None, "abc",
-                                   [0.02, 0.03], "0.02", np.array("0.02")])
+                                   [0.02, 0.03], "0.02", np.array("0.02"), True,
+                                   np.bool_(True)])
 def test_a_target_size_that_no_target_can_have_is_refused_where_it_is_set(value):
     env = make_env("arm_2dof", seed=0)
     with pytest.raises(ValueError, match="target_size: a radius in metres, one finite number"):

@@ -421,6 +421,29 @@ def test_train_checks_a_config_made_in_code_before_anything_is_written(tmp_path)
         with pytest.raises(ConfigError, match=f"^{re.escape(key)}"):
             train(config, str(tmp_path / "a"))
     assert not (tmp_path / "a").exists()
+    for kwargs, needle in [({"stop": 5}, "stop: a function or None, got int 5"),
+                           ({"on_episode": "x"}, "on_episode: a function or None"),
+                           ({"run_dir": b"a"}, "run_dir: a path (a str or a pathlib.Path), got "
+                            "bytes"),
+                           ({"run_dir": None}, "run_dir: a path")]:
+        with pytest.raises(TypeError, match=re.escape(needle)):
+            train(SMOKE, **{"run_dir": tmp_path / "a", **kwargs})
+    assert not (tmp_path / "a").exists() and not Path("a").exists()
+
+
+def test_library_paths_read_a_leading_tilde_as_home_as_the_cli_does(tmp_path, monkeypatch):
+    """`train(config, "~/run")` trains into the home folder, not into a folder named "~"."""
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    (tmp_path / "home").mkdir()
+    (tmp_path / "cwd").mkdir()
+    monkeypatch.chdir(tmp_path / "cwd")
+    one = load_config("smoke", ["story.count=1"])
+    assert train(one, "~/run") == tmp_path / "home" / "run"
+    assert (tmp_path / "home" / "run" / "agent.pt").is_file()
+    from arm_reach.training.evaluate import evaluate_agent
+    result = evaluate_agent("~/run", out="~/e.json")
+    assert result["path"] == tmp_path / "home" / "e.json" and result["path"].is_file()
+    assert not any((tmp_path / "cwd").iterdir())
 
 
 def test_config_files_and_dicts_as_a_researcher_writes_them(tmp_path):

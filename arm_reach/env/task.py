@@ -87,7 +87,9 @@ class ReachTask(base.Task):
 
     @property
     def target_position(self) -> np.ndarray:
-        """The target's centre in the world frame (m), shape (3,): applied at `reset()`."""
+        """The target's centre in the world frame (m), shape (3,): applied at `reset()`. Any
+        finite point is taken, one out of reach too (an episode that cannot succeed, as tests
+        of the joints use); the Gymnasium face refuses those."""
         return self._target_position
 
     @target_position.setter
@@ -112,7 +114,8 @@ class ReachTask(base.Task):
             v = None if _has_text(value) else np.asarray(value, dtype=float)
         except (TypeError, ValueError):
             v = None
-        if v is None or v.ndim != 0 or not (np.isfinite(v) and v > 0):
+        if (v is None or v.ndim != 0 or np.asarray(value).dtype == bool
+                or not (np.isfinite(v) and v > 0)):  # (True is not a radius of 1 m)
             raise ValueError(f"target_size: a radius in metres, one finite number > 0; got "
                              f"{value!r}")
         self._target_size = float(v)

@@ -68,6 +68,7 @@ from arm_reach.io import (
     load_torch,
     read_csv,
     run_lock,
+    user_path,
     write_csv,
 )
 from arm_reach.memory import MemoryBank, ReplayMemory
@@ -338,7 +339,10 @@ def train(config: Config, run_dir: Path, resume: bool = False,
     `stop()` is true at a story boundary, the run stops there, resumable."""
     if engine not in ENGINES:
         raise ValueError(f"engine: allowed are {list(ENGINES)}, got {engine!r}")
-    config, run_dir = checked_config(config), Path(run_dir)
+    for name, f in (("on_episode", on_episode), ("on_story", on_story), ("stop", stop)):
+        if f is not None and not callable(f):  # said before the run's folder is begun
+            raise TypeError(f"{name}: a function or None, got {type(f).__name__} {f!r}")
+    config, run_dir = checked_config(config), user_path(run_dir, "run_dir")
     if resume and (run_dir / "agent.pt").exists() and _finished(run_dir, config):
         return run_dir  # nothing to build: a C compiler or memory it needs is not asked
     if resume:
