@@ -492,7 +492,9 @@ def _claim(origin: dict, data: dict, where: Path | None) -> None:
     """Record in `origin` that `where` (a file; None: a dict or --set, which name themselves)
     set each key of `data`, in place of whatever set it, or the keys under it, before."""
     for key in _leaves(data):
-        for k in [k for k in origin if k == key or k.startswith(f"{key}.")]:
+        parts = key.split(".")  # (seed.x=1 replaces what set seed, as the error will say)
+        above = {".".join(parts[:i]) for i in range(1, len(parts))}
+        for k in [k for k in origin if k == key or k.startswith(f"{key}.") or k in above]:
             del origin[k]
         if where is not None:
             origin[key] = where
@@ -502,9 +504,11 @@ def _origin_of(message: str, origin: dict[str, Path]) -> Path | None:
     """The file that set the key a config error begins with (`seed: must be >= 0`), if a
     file of the chain set it, and set every other key the message names (`agent.batch_size:
     must be <= memory.capacity` is not the file's alone when --set gave the capacity)."""
-    key = message.split(":", 1)[0]
+    key = re.sub(r"(\[\d+\])+$", "", message.split(":", 1)[0])  # agent.hidden[0]: ...
     where = origin.get(key)
-    named = set(re.findall(r"\b[a-z_]+(?:\.[a-z_]+)+\b", message)) - {key}
+    top = {f.name for f in dataclasses.fields(Config)}  # (datetime.date is not a key)
+    named = {k for k in re.findall(r"\b[a-z_]+(?:\.[a-z_]+)+\b", message)
+             if k.split(".")[0] in top} - {key}
     if where is None or any(origin.get(k) != where for k in named):
         return None
     return where

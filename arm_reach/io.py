@@ -299,7 +299,7 @@ def read_csv(path: Path, columns: list[str] | None = None,
     if not path.is_file():
         raise FileNotFoundError(f"{path}: missing")
     try:
-        with open(path, newline="") as f:
+        with open(path, newline="", encoding="utf-8-sig") as f:  # (a BOM, as Excel saves)
             reader = csv.DictReader(f)
             rows = list(reader)
             header = list(reader.fieldnames or [])

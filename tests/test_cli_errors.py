@@ -712,6 +712,19 @@ def test_a_bad_value_names_the_file_of_the_chain_that_set_it(tmp_path, capsys):
         with pytest.raises(ConfigError) as e:
             load_config(source, sets)
         assert not str(e.value).startswith("/"), str(e.value)
+    # an entry of a list, and a key whose error names a value that looks like a key
+    (tmp_path / "list.yaml").write_text("base: smoke\nagent:\n  hidden: [a]\n")
+    (tmp_path / "date.yaml").write_text("base: smoke\nseed: 2024-01-01\n")
+    for name, said in (("list.yaml", "agent.hidden[0]: expected int"),
+                       ("date.yaml", "seed: expected int, got datetime.date(2024, 1, 1)")):
+        with pytest.raises(ConfigError) as e:
+            load_config(tmp_path / name)
+        assert str(e.value).startswith(f"{tmp_path / name}: {said}"), str(e.value)
+    # a --set under a key a file set replaces that key: the file is not blamed for it
+    for key in ("seed.x", "agent.hidden.x"):
+        with pytest.raises(ConfigError) as e:
+            load_config("smoke", [f"{key}=1"])
+        assert str(e.value).startswith(f"{key.rsplit('.', 1)[0]}: expected"), str(e.value)
     (tmp_path / "paper").mkdir()  # a folder beside does not hide the packaged config
     (tmp_path / "mine.yaml").write_text("base: paper\nseed: 4\n")
     assert load_config(tmp_path / "mine.yaml") == load_config("paper", ["seed=4"])

@@ -415,6 +415,16 @@ def test_report_refuses_a_blank_number_before_it_replaces_a_figure(comparison, c
     assert {p: p.stat().st_mtime_ns for p in comparison.glob("*.png")} == figures
 
 
+def test_a_csv_saved_with_a_byte_order_mark_reads_as_without(comparison, capsys):
+    """Excel's "CSV UTF-8" puts a BOM before the header: the column 'story' is still there."""
+    assert run_cli(capsys, "report", comparison)[0] == 0
+    before = (comparison / "results.md").read_text()
+    path = comparison / "simplification_seed1" / "stories.csv"
+    path.write_bytes(b"\xef\xbb\xbf" + path.read_bytes())
+    assert run_cli(capsys, "report", comparison)[0] == 0
+    assert (comparison / "results.md").read_text() == before
+
+
 def test_report_refuses_a_member_without_its_config(comparison, capsys):
     (comparison / "simplification_seed1" / "config.yaml").unlink()
     code, err = run_cli(capsys, "report", comparison)
