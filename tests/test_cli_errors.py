@@ -603,6 +603,19 @@ def test_a_mujoco_gl_set_for_videos_cannot_break_a_command_that_does_not_render(
     assert png.stat().st_size > 0
 
 
+def test_a_file_name_the_locale_cannot_print_does_not_fail_the_finished_work(tmp_path):
+    """A name of bytes that are not UTF-8 (made on another system), printed to a stdout that
+    would refuse it: the figure is written, and so is the line that says where."""
+    png = Path(os.fsdecode(bytes(tmp_path) + b"/fig\xff.png"))
+    proc = subprocess.run([sys.executable, "-m", "arm_reach.cli", "layout", "smoke", "--out",
+                           png], env={**os.environ, "PYTHONIOENCODING": "utf-8",
+                                      "MUJOCO_GL": "disable"},
+                          capture_output=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert png.stat().st_size > 0
+    assert b"figure written to " in proc.stdout and b"fig\\udcff.png" in proc.stdout
+
+
 def _processes():
     """(pid, the fields of /proc/PID/stat after its name) of every process (Linux)."""
     for stat in Path("/proc").glob("[0-9]*/stat"):
