@@ -207,6 +207,9 @@ def test_a_folder_where_the_checkpoint_belongs_is_refused_before_any_story(stopp
                                                     "run finished all 2"]),
     (lambda r: [(r / f).unlink() for f in ("stories.csv", "episodes.csv")],
      ["stories.csv: missing, so the run folder is damaged"]),
+    # a config.yaml copied in from another run: the final agent is not that run's
+    (lambda r: (r / "config.yaml").write_text((r / "config.yaml").read_text().replace(
+        "gamma: 0.99", "gamma: 0.9")), ["agent.pt: not the agent of the run in", "agent.gamma"]),
 ])
 def test_resuming_a_finished_run_checks_what_it_reports(finished, capsys, damage, needles):
     damage(finished)

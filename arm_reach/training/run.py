@@ -76,7 +76,13 @@ from arm_reach.resources import arm_key, asset_names, physical_memory, resolve_a
 from arm_reach.training.batched import drive_batched
 from arm_reach.training.evaluation import Evaluator
 from arm_reach.training.recording import save_traces
-from arm_reach.training.rundir import check_new_name, load_run_config, run_config, run_name
+from arm_reach.training.rundir import (
+    check_agent_of_run,
+    check_new_name,
+    load_run_config,
+    run_config,
+    run_name,
+)
 from arm_reach.training.stories import Learner, Requests, drive, run_story
 
 log = logging.getLogger(__name__)
@@ -394,7 +400,9 @@ def _finished(run_dir: Path, config: Config) -> bool:
                           f"({describe(changed)})")
     if not (run_dir / "agent.pt").exists():
         return False
-    load_agent(run_dir / "agent.pt")  # a damaged final agent is not a finished run
+    # a damaged final agent is not a finished run, nor one of another run (a config.yaml
+    # copied in from a run of another arm)
+    check_agent_of_run(run_dir / "agent.pt", load_agent(run_dir / "agent.pt")[1])
     log.info("%s is finished; nothing to resume", run_dir)
     return True
 
