@@ -471,6 +471,9 @@ def resolve_config_path(name: str | Path) -> Path:
                f"{path / 'config.yaml'} is its config)")
         raise ConfigError(f"config {show(str(name))}: a folder, where a YAML file belongs"
                           f"{run or ''}")
+    if path.exists():  # <(printf ...), /dev/null: read once, a config may be read again
+        raise ConfigError(f"config {show(str(name))}: not a regular file (a pipe or a device); "
+                          "write the config to a YAML file and give its path")
     names = sorted(p.stem for p in data_dir("configs").glob("*.yaml"))
     gone = RETIRED.get(path.stem, "") if len(path.parts) == 1 else ""
     raise ConfigError(f"config {show(str(name))}: no such file{gone}; packaged configs are "

@@ -216,6 +216,9 @@ def check_out(path: Path | str, flag: str, folder: bool = False,
             if not _writable(parent):
                 raise ValueError(f"{flag}: {parent} is not writable")
             break
+    if suffix is not None and path.name.lower() == suffix:  # (".pt" is a hidden file's name)
+        raise ValueError(f"{flag}: the file's name is only the suffix {path.name!r}; give a "
+                         f"name before it, as in agent{suffix}")
     if suffix is not None and path.suffix.lower() != suffix:
         raise ValueError(f"{flag}: the file's name must end in {suffix}, got {path.name!r}")
     return path

@@ -440,6 +440,9 @@ CASES = [  # (argv, exit code, what the message must name)
      "exists and is not empty; it is not a run directory (no config.yaml)"),
     (["evaluate", "{in}/junk.pt", "--out", "{tmp}/e.json"], 2,
      "junk.pt: not an arm-reach agent: not a torch file (a zip archive), or a damaged one"),
+    (["layout", "/dev/null"], 2, "config '/dev/null': not a regular file (a pipe or a "
+     "device); write the config to a YAML file and give its path"),
+    (["train", "{in}/fifo.json", "--out", "{tmp}/run"], 2, "fifo.json': not a regular file"),
     (["evaluate", "{in}/empty.zip", "--out", "{tmp}/e.json"], 2,
      "empty.zip: not an arm-reach agent: a zip archive, but not a torch file (it holds no "
      "data.pkl)"),
@@ -469,6 +472,9 @@ CASES = [  # (argv, exit code, what the message must name)
     # outputs that writing would replace or misname
     (["evaluate", "arm_2dof_simplification", "--out", "{tmp}/e.pt"], 2,
      "--out: the file's name must end in .json, got 'e.pt'"),
+    (["evaluate", "arm_2dof_simplification", "--out", "{tmp}/.json"], 2,
+     "--out: the file's name is only the suffix '.json'; give a name before it, as in "
+     "agent.json"),
     (["evaluate", "arm_2dof_simplification", "--out", "{in}/fifo.json"], 2,
      "fifo.json is not a regular file or folder (a device, FIFO or socket)"),
     (["train", "smoke", "--out", "{in}/dangling"], 2,
