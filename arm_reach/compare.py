@@ -365,6 +365,8 @@ def compare(todo: list[Member], out: Path, workers: int = 2, backend: str = "loc
     `lockstep`, the members train in `workers` lockstep groups (one batched agent each); with
     one worker, in this process."""
     out = user_path(out, "out")
+    if not todo:
+        raise ValueError("todo: no members to run; give members(...) of one condition or more")
     if lockstep and backend != "local":
         raise ValueError("--lockstep runs on this machine: use it with --backend local")
     if backend not in ("local", "ray"):

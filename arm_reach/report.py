@@ -7,6 +7,7 @@ Every curve is the mean over seeds with a 95 % bootstrap interval (resampling se
 from __future__ import annotations
 
 import math
+import numbers
 from collections import Counter, defaultdict
 from pathlib import Path
 
@@ -426,11 +427,22 @@ def report(out: Path, figures: Path | None = None, story_for_fig4: int = 1,
            seed: int = 0) -> Path:
     """Draw the figures (`FIGURES`: the paper's 4 to 7, and 8 and 9) and write results.md in
     `out` (the figures in `figures` if given)."""
+    for name, value in (("story_for_fig4", story_for_fig4), ("seed", seed)):
+        if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < (
+                name == "story_for_fig4"):
+            raise ValueError(f"{name}: an integer >= {int(name == 'story_for_fig4')}, got "
+                             f"{value!r}")
     out = user_path(out, "out")
     figures = user_path(figures, "figures") if figures else out
     if figures != out:
         _check_figures(out, figures)
     runs = load_runs(out)
+    # Figure 4 draws each condition's lowest seed: a story none of them reached draws nothing
+    reached = max(len(min(rs, key=lambda r: r["seed"])["stories"]) for rs in runs.values())
+    if story_for_fig4 > reached:
+        raise ValueError(f"story_for_fig4: {story_for_fig4}, but the runs Figure 4 draws (each "
+                         f"condition's lowest seed) have finished stories 1 to {reached}; "
+                         f"allowed is 1..{reached}")
     rules = _rules(check_runs(runs).story)  # every run's config read: a damaged one stops here
     check_out(out / "results.md", "results.md")  # before any figure is replaced
     check_results_md(out)

@@ -14,7 +14,7 @@ import torch
 from conftest import assert_same_agent, unstable_arm, without_wall
 
 from arm_reach.cli import main
-from arm_reach.compare import members, new_stories, steps_done
+from arm_reach.compare import compare, members, new_stories, steps_done
 from arm_reach.config import ConfigError
 from arm_reach.io import read_csv
 from arm_reach.training.run import train
@@ -171,6 +171,13 @@ def test_members_refuse_a_bad_override():
         with pytest.raises(TypeError, match=re.escape(needle)):
             members(*args)
     assert [m.config.seed for m in members("smoke", np.int64(2), ["baseline"])] == [0, 1]
+
+
+
+def test_compare_of_no_members_is_refused_and_makes_no_folder(tmp_path):
+    with pytest.raises(ValueError, match="todo: no members to run"):
+        compare([], tmp_path / "cmp")
+    assert not (tmp_path / "cmp").exists()
 
 
 def test_members_start_begun_first_then_seed_by_seed(tmp_path):

@@ -52,6 +52,19 @@ def comparison(tmp_path):
     return out
 
 
+def test_a_story_for_figure_4_that_no_drawn_run_has_is_refused_before_any_figure(comparison):
+    for kwargs, needle in [({"story_for_fig4": 3}, "story_for_fig4: 3, but the runs Figure 4 "
+                            "draws (each condition's lowest seed) have finished stories 1 to 2"),
+                           ({"story_for_fig4": 0}, "story_for_fig4: an integer >= 1, got 0"),
+                           ({"seed": -1}, "seed: an integer >= 0, got -1"),
+                           ({"seed": 1.5}, "seed: an integer >= 0, got 1.5")]:
+        with pytest.raises(ValueError, match=re.escape(needle)):
+            report(comparison, **kwargs)
+    assert not list(comparison.glob("*.png")) and not (comparison / "results.md").exists()
+    report(comparison, story_for_fig4=2, seed=np.int64(3))
+    assert len(list(comparison.glob("*.png"))) == 6
+
+
 def test_the_table_is_taken_at_the_last_story_every_run_reached(comparison, tmp_path):
     text = report(comparison, figures=tmp_path / "fig").read_text()
     # condition, runs (done), story, cumulative steps, train, test, unsolved, reliability,
