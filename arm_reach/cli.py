@@ -589,7 +589,8 @@ def _sigterm_as_ctrl_c() -> Iterator[None]:
 def main(argv: list[str] | None = None) -> int:
     for stream in (sys.stdout, sys.stderr):  # a file name no locale can print (run\xff)
         if getattr(stream, "errors", None) == "strict" and hasattr(stream, "reconfigure"):
-            stream.reconfigure(errors="backslashreplace")  # must not fail the finished work
+            with contextlib.suppress(ValueError, OSError):  # (a closed stream: left as it is)
+                stream.reconfigure(errors="backslashreplace")  # not to fail finished work
     try:
         return _main(argv)
     except (KeyboardInterrupt, ImportError) as e:  # while the parser's imports ran

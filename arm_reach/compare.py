@@ -31,10 +31,9 @@ from arm_reach.config import (
 )
 from arm_reach.errors import TrainingDiverged, WorkerLost
 from arm_reach.io import drop_unbegun, is_run_dir, user_path
+from arm_reach.training.rundir import CONDITIONS, check_name, run_name
 
 log = logging.getLogger(__name__)
-
-CONDITIONS = ("baseline", "simplification")
 
 
 @dataclass(frozen=True)
@@ -116,7 +115,7 @@ def check_existing(todo: list[Member], out: Path) -> None:
     one, and the report compares every run in the folder, so a changed command would
     otherwise report the old runs as the new, or set runs of two configs side by side."""
     from arm_reach.config import as_overrides, describe, member_differences
-    from arm_reach.report import check_name, check_run, run_name
+    from arm_reach.report import check_run
     from arm_reach.training.rundir import load_run_config
     if not todo or not out.is_dir():
         return

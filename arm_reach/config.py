@@ -384,9 +384,10 @@ def _convert(tp: Any, value: Any, key: str) -> Any:
                               f"{_digits(value)} digits") from None
     if tp is int and isinstance(value, float) and value.is_integer():
         if abs(value) >= 2**53:  # from 2**53 on, a float may not be the integer written
-            raise ConfigError(f"{key}: {value:g} is written as a float, which holds every "
-                              "whole number exactly only below 2**53 (9,007,199,254,740,992); "
-                              "write it as an integer, without a point or an exponent")
+            raise ConfigError(f"{key}: {value!r} is written as a float, which holds every "
+                              "whole number exactly only below 2**53 (9,007,199,254,740,992) "
+                              "in size; write it as an integer, without a point or an "
+                              "exponent")
         return int(value)  # 1e6 written for a count
     if tp in (int, str, bool) and type(value) is tp:
         return value
@@ -458,8 +459,9 @@ RETIRED = {"paper-deep": " (retired: paper itself has its [400, 400] now, and pa
 
 
 def resolve_config_path(name: str | Path) -> Path:
-    """A path to a YAML file, or the name of a packaged config ("paper", "smoke")."""
-    path = Path(name)
+    """A path to a YAML file (a leading ~ is the home folder), or the name of a packaged
+    config ("paper", "smoke")."""
+    path = Path(os.path.expanduser(name))
     if path.is_file():
         return path
     packaged = data_dir("configs") / f"{Path(name).stem}.yaml"
@@ -510,7 +512,8 @@ def _origin_of(message: str, origin: dict[str, Path]) -> Path | None:
     key = re.sub(r"(\[\d+\])+$", "", message.split(":", 1)[0])  # agent.hidden[0]: ...
     where = origin.get(key)
     top = {f.name for f in dataclasses.fields(Config)}  # (datetime.date is not a key)
-    named = {k for k in re.findall(r"\b[a-z_]+(?:\.[a-z_]+)+\b", message)
+    unquoted = re.sub(r"'[^']*'", "", message)  # (a value given, 'agent.x', is not a key)
+    named = {k for k in re.findall(r"\b[a-z_]+(?:\.[a-z_]+)+\b", unquoted)
              if k.split(".")[0] in top} - {key}
     if where is None or any(origin.get(k) != where for k in named):
         return None

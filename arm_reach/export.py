@@ -10,7 +10,8 @@ import time
 from pathlib import Path
 
 from arm_reach.io import atomic_write_files, check_out, json_safe, read_json, user_path
-from arm_reach.report import load_comparison, median_run, run_name
+from arm_reach.report import load_comparison, median_run
+from arm_reach.training.rundir import run_name
 
 
 def choose(comparison: Path, condition: str, member: str | None = None) -> tuple[dict, list]:

@@ -181,13 +181,12 @@ def check_out(path: Path | str, flag: str, folder: bool = False,
     wanted (or a file where a folder is), a parent that is a file or cannot be written, an
     empty path, a file path ending in "/", one of a run directory's own files, a file the
     command reads (`reads`), or a name that does not end in `suffix`. Returns the path."""
-    user_path(path, flag)  # (its type)
-    if not str(path).strip():
+    given, path = str(path), user_path(path, flag)  # (Path drops a trailing "/", and "" is ".")
+    if not given.strip():
         raise ValueError(f"{flag}: an empty path; give a {'folder' if folder else 'file'}")
-    if not folder and str(path).endswith(("/", os.sep)):
-        raise ValueError(f"{flag}: {path} ends in '/', the name of a folder; give the path "
+    if not folder and given.endswith(("/", os.sep)):
+        raise ValueError(f"{flag}: {given} ends in '/', the name of a folder; give the path "
                          "of a file")
-    path = user_path(path, flag)
     for p in (path, *path.parents):  # (a link in a parent would fail only at the write)
         if p.is_symlink() and not p.exists():
             raise ValueError(f"{flag}: {p} is a link to {os.readlink(p)}, which does not exist "
@@ -378,12 +377,19 @@ def _numpy_globals() -> list:
             np.ndarray, np.dtype, *{type(np.dtype(k)) for k in kinds}]
 
 
+def _is_zip(f) -> bool:
+    try:
+        return zipfile.is_zipfile(f)
+    except Exception:  # (BadZipFile: "zipfiles that span multiple disks", from damage)
+        return False
+
+
 def _holds_pickle(f) -> bool:
     """Whether a zip archive holds the `data.pkl` that torch.save writes in its one folder."""
     try:
         return any(name.endswith("/data.pkl") for name in zipfile.ZipFile(f).namelist())
-    except (zipfile.BadZipFile, OSError):
-        return True  # torch's own reader names the damage
+    except Exception:  # a damaged index (BadZipFile, UnicodeDecodeError, NotImplementedError)
+        return True  # torch's own reader names the damage, or reads what it can
 
 
 def load_torch(path: Path | str, what: str, map_location: str = "cpu") -> Any:
@@ -400,7 +406,7 @@ def load_torch(path: Path | str, what: str, map_location: str = "cpu") -> Any:
     if not path.is_file():
         raise FileNotFoundError(f"{what} not found: {path}")
     with open(path, "rb") as f:  # a file that cannot be read is the OSError of its path
-        if not zipfile.is_zipfile(f):  # torch.save writes a zip archive; pickle would guess
+        if not _is_zip(f):  # torch.save writes a zip archive; pickle would guess
             raise ValueError(f"{path}: not {what}: not a torch file (a zip archive), or a "
                              "damaged one")
         f.seek(0)
@@ -413,7 +419,7 @@ def load_torch(path: Path | str, what: str, map_location: str = "cpu") -> Any:
                 warnings.simplefilter("ignore")
                 return torch.load(f, map_location=map_location, weights_only=True)
         except pickle.UnpicklingError as e:
-            if "Weights only load failed" not in str(e) or "Unsupported operand" in str(e):
+            if "Weights only load failed" not in str(e):
                 raise ValueError(f"{path}: not {what} (damaged: {e})") from None
             raise ValueError(f"{path}: not {what}: it holds objects other than tensors, arrays "
                              "and plain data, and loading it could run code, so it was refused"

@@ -204,6 +204,11 @@ def _plot_reliability(runs: dict, path: Path, rng: np.random.Generator) -> None:
     save_figure(fig, path)
 
 
+def _first_seed(rs: list[dict]) -> dict:
+    """The run of a condition that Figure 4 draws: its lowest seed."""
+    return min(rs, key=lambda r: r["seed"])
+
+
 def _plot_target_size(runs: dict, story: int, path: Path) -> None:
     """Figure 4: the target size over the episodes of the run's `story`-th story (from 1),
     successes marked."""
@@ -212,7 +217,7 @@ def _plot_target_size(runs: dict, story: int, path: Path) -> None:
     from arm_reach.plots import save_figure
     fig, ax = plt.subplots(figsize=(6.4, 4))
     for cond, rs in sorted(runs.items()):
-        r = min(rs, key=lambda r: r["seed"])
+        r = _first_seed(rs)
         if len(r["stories"]) < story:
             continue
         eps = [e for e in r["episodes"] if e["story"] == str(story)]
@@ -427,23 +432,24 @@ def report(out: Path, figures: Path | None = None, story_for_fig4: int = 1,
            seed: int = 0) -> Path:
     """Draw the figures (`FIGURES`: the paper's 4 to 7, and 8 and 9) and write results.md in
     `out` (the figures in `figures` if given)."""
-    for name, value in (("story_for_fig4", story_for_fig4), ("seed", seed)):
-        if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < (
-                name == "story_for_fig4"):
-            raise ValueError(f"{name}: an integer >= {int(name == 'story_for_fig4')}, got "
-                             f"{value!r}")
+    for name, value, least in (("story_for_fig4", story_for_fig4, 1), ("seed", seed, 0)):
+        if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+            raise TypeError(f"{name}: an integer >= {least}, got {type(value).__name__} "
+                            f"{value!r}")
+        if value < least:
+            raise ValueError(f"{name}: an integer >= {least}, got {value!r}")
     out = user_path(out, "out")
     figures = user_path(figures, "figures") if figures else out
     if figures != out:
         _check_figures(out, figures)
     runs = load_runs(out)
+    rules = _rules(check_runs(runs).story)  # every run's config read: a damaged one stops here
     # Figure 4 draws each condition's lowest seed: a story none of them reached draws nothing
-    reached = max(len(min(rs, key=lambda r: r["seed"])["stories"]) for rs in runs.values())
+    reached = max(len(_first_seed(rs)["stories"]) for rs in runs.values())
     if story_for_fig4 > reached:
         raise ValueError(f"story_for_fig4: {story_for_fig4}, but the runs Figure 4 draws (each "
                          f"condition's lowest seed) have finished stories 1 to {reached}; "
                          f"allowed is 1..{reached}")
-    rules = _rules(check_runs(runs).story)  # every run's config read: a damaged one stops here
     check_out(out / "results.md", "results.md")  # before any figure is replaced
     check_results_md(out)
     for name in FIGURES:

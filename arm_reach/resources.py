@@ -69,14 +69,14 @@ def resolve_agent(source: str | Path) -> Path:
                          "a shipped agent's name")
     path = Path(os.path.expanduser(source))
     if path.is_dir():
-        path = path / "agent.pt"
+        folder, path = path, path / "agent.pt"
         if not path.is_file():
             from arm_reach.io import runs_in
-            runs = runs_in(Path(source))
-            if runs and not (Path(source) / "config.yaml").is_file():
+            runs = runs_in(folder)
+            if runs and not (folder / "config.yaml").is_file():
                 raise FileNotFoundError(f"{source}: a folder of runs (a comparison's?), not a "
                                         f"run directory; give one of its runs, e.g. {runs[0]}")
-            saved = sorted((Path(source) / "checkpoints").glob("story_*.pt"))
+            saved = sorted((folder / "checkpoints").glob("story_*.pt"))
             if saved:
                 raise FileNotFoundError(f"{source}: no agent.pt: the run is not finished; its "
                                         "agent as it was at each story's end is in "

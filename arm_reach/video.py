@@ -15,9 +15,9 @@ from arm_reach.render import (
     render_traces,
     rollout,
 )
-from arm_reach.report import run_name
 from arm_reach.resources import resolve_agent
 from arm_reach.training.recording import load_traces, recording_path
+from arm_reach.training.rundir import run_name
 
 # (MuJoCo and dm_control are imported where a video is made, not here: `arm-reach video`
 # checks its arguments with `parse_targets` before it asks for OpenGL)

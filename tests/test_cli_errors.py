@@ -128,6 +128,9 @@ def case(tmp_path):
     (src / "d.yaml").mkdir()
     os.mkfifo(src / "fifo.json")
     (src / "dangling").symlink_to(tmp_path / "nowhere")
+    (src / "elsewhere").mkdir()  # a member's folder that is a link to a folder of another name
+    (src / "cmp").mkdir()
+    (src / "cmp" / "baseline_seed3").symlink_to(src / "elsewhere")
     (src / "loop").symlink_to(src / "loop")
     (src / "notes").mkdir()
     (src / "notes" / "results.md").write_text("my notes on these runs\n")
@@ -375,9 +378,10 @@ CASES = [  # (argv, exit code, what the message must name)
     (["train", "smoke", "--out", "{tmp}/run", "--set", "curriculum.window=1180591620717411303424"],
      2, "curriculum.window: must be a 64-bit integer (at most 9,223,372,036,854,775,807 in "
      "size), got an integer of about 22 digits"),
+    # (not seed 2**53 in its place)
     (["train", "smoke", "--out", "{tmp}/run", "--set", "seed=9007199254740993.0"], 2,
-     "seed: 9.0072e+15 is written as a float, which holds every whole number exactly only "
-     "below 2**53 (9,007,199,254,740,992); write it as an integer"),  # not seed 2**53 instead
+     "seed: 9007199254740992.0 is written as a float, which holds every whole number exactly "
+     "only below 2**53 (9,007,199,254,740,992) in size; write it as an integer"),
     (["train", "smoke", "--out", "{tmp}/run", "--set", "env.control_timestep=0.003"], 2,
      "env.control_timestep: 0.003 s is not a whole number of arm_2dof's <option timestep> "
      "0.002 s; allowed are 0.002, 0.004, 0.006, ..."),
@@ -435,6 +439,10 @@ CASES = [  # (argv, exit code, what the message must name)
      "--out: {tmp}/cmp/baseline_seed7 is named as a comparison's member of condition "
      "'baseline' and seed 7, but the config is of condition 'simplification' and seed 0; give "
      "--set curriculum.condition=baseline and --seed 7, or another --out"),
+    (["train", "smoke", "--out", "{in}/cmp/baseline_seed3", "--seed", "2", "--set",
+      "curriculum.condition=baseline"], 2, "--out: {in}/cmp/baseline_seed3 is named as a "
+     "comparison's member of condition 'baseline' and seed 3, but the config is of condition "
+     "'baseline' and seed 2; give --seed 3, or another --out"),
     # a folder that is not a run, and a file that is not a torch file
     (["train", "smoke", "--out", "{in}/cut_short"], 2,
      "exists and is not empty; it is not a run directory (no config.yaml)"),
@@ -734,8 +742,10 @@ def test_a_bad_value_names_the_file_of_the_chain_that_set_it(tmp_path, capsys):
     # an entry of a list, and a key whose error names a value that looks like a key
     (tmp_path / "list.yaml").write_text("base: smoke\nagent:\n  hidden: [a]\n")
     (tmp_path / "date.yaml").write_text("base: smoke\nseed: 2024-01-01\n")
+    (tmp_path / "text.yaml").write_text("base: smoke\nseed: agent.x\n")
     for name, said in (("list.yaml", "agent.hidden[0]: expected int"),
-                       ("date.yaml", "seed: expected int, got datetime.date(2024, 1, 1)")):
+                       ("date.yaml", "seed: expected int, got datetime.date(2024, 1, 1)"),
+                       ("text.yaml", "seed: expected int, got 'agent.x'")):
         with pytest.raises(ConfigError) as e:
             load_config(tmp_path / name)
         assert str(e.value).startswith(f"{tmp_path / name}: {said}"), str(e.value)

@@ -85,6 +85,30 @@ def test_a_file_whose_loading_would_run_code_is_refused_and_runs_nothing(finishe
     assert not (tmp_path / "e.json").exists()
 
 
+def test_bytes_damaged_in_a_torch_files_index_are_one_error_naming_it(tmp_path):
+    """The zip index at a torch file's end, damaged at random: loaded, or one ValueError
+    naming the file; never a bare UnicodeDecodeError, NotImplementedError or BadZipFile."""
+    import random
+
+    from arm_reach.io import load_torch
+    good = (AGENTS / "arm_2dof_simplification.pt").read_bytes()
+    rng = random.Random(1)
+    kinds = set()
+    for i in range(150):
+        data = bytearray(good)
+        for _ in range(rng.randint(1, 4)):
+            data[len(data) - rng.randint(1, 1500)] = rng.randrange(256)
+        path = tmp_path / f"d{i}.pt"
+        path.write_bytes(bytes(data))
+        try:
+            load_torch(path, "an agent")
+            kinds.add("loaded")
+        except ValueError as e:
+            assert str(e).startswith(f"{path}: not an agent") and "\n" not in str(e), str(e)
+            kinds.add("refused")
+    assert kinds == {"loaded", "refused"}  # (the damage reached both kinds of byte)
+
+
 def _agent_with(tmp_path, name, **changes) -> Path:
     data = torch.load(AGENTS / "arm_2dof_simplification.pt", weights_only=True)
     for key, value in changes.items():
@@ -691,6 +715,13 @@ def test_a_run_whose_mjcf_was_moved_resumes_with_arm_and_the_same_model_only(tmp
     one_line(err, f"written while the run's MJCF file was at {tmp_path / 'then' / 'arm.xml'}",
              f"give --arm {now}")
     code, err = run_cli(capsys, "evaluate", story, "--out", tmp_path / "e.json", "--arm", now)
+    assert code == 0, err
+    # the finished run's MJCF moved once more, config.yaml edited to say where: a resume has
+    # nothing to train, so it reports the run, as before the edit
+    (tmp_path / "now").rename(tmp_path / "later")
+    text = (run / "config.yaml").read_text()
+    (run / "config.yaml").write_text(text.replace(str(now), str(tmp_path / "later" / "arm.xml")))
+    code, err = run_cli(capsys, "train", "--resume", run, "-q")
     assert code == 0, err
 
 

@@ -57,10 +57,16 @@ def test_a_story_for_figure_4_that_no_drawn_run_has_is_refused_before_any_figure
                             "draws (each condition's lowest seed) have finished stories 1 to 2"),
                            ({"story_for_fig4": 0}, "story_for_fig4: an integer >= 1, got 0"),
                            ({"seed": -1}, "seed: an integer >= 0, got -1"),
-                           ({"seed": 1.5}, "seed: an integer >= 0, got 1.5")]:
-        with pytest.raises(ValueError, match=re.escape(needle)):
+                           ({"seed": 1.5}, "seed: an integer >= 0, got float 1.5")]:
+        with pytest.raises((TypeError, ValueError), match=re.escape(needle)):
             report(comparison, **kwargs)
     assert not list(comparison.glob("*.png")) and not (comparison / "results.md").exists()
+    path = comparison / "baseline_seed0" / "stories.csv"
+    good = path.read_text()
+    path.write_text(good.replace("\n1,0,1,100,", "\n1,0,1,,"))  # damage is said first
+    with pytest.raises(ValueError, match="baseline_seed0/stories.csv: line 2, column 'steps'"):
+        report(comparison, story_for_fig4=3)
+    path.write_text(good)
     report(comparison, story_for_fig4=2, seed=np.int64(3))
     assert len(list(comparison.glob("*.png"))) == 6
 

@@ -443,6 +443,9 @@ def test_library_paths_read_a_leading_tilde_as_home_as_the_cli_does(tmp_path, mo
     from arm_reach.training.evaluate import evaluate_agent
     result = evaluate_agent("~/run", out="~/e.json")
     assert result["path"] == tmp_path / "home" / "e.json" and result["path"].is_file()
+    from arm_reach.resources import resolve_agent
+    with pytest.raises(FileNotFoundError, match="~: a folder of runs .* e.g. .*/home/run"):
+        resolve_agent("~")  # (home holds the run: the folder is read, expanded)
     assert not any((tmp_path / "cwd").iterdir())
 
 
@@ -571,7 +574,7 @@ def test_impossible_configs_are_refused(override, needle):
         load_config("smoke", [override])
 
 
-def test_the_shipped_agent_is_found_by_name(tmp_path, capsys, monkeypatch):
+def test_the_shipped_agent_is_found_by_name(tmp_path, capsys):
     from arm_reach.training.evaluate import resolve_agent
     path = resolve_agent("arm_2dof_simplification")
     assert path.name == "arm_2dof_simplification.pt" and path.is_file()
@@ -580,9 +583,14 @@ def test_the_shipped_agent_is_found_by_name(tmp_path, capsys, monkeypatch):
     assert config.env.arm == "arm_2dof" and agent.act(np.zeros(7)).shape == (2,)
     with pytest.raises(FileNotFoundError, match="shipped agents are"):
         resolve_agent("no_such_agent")
+
+
+def test_an_empty_agent_name_is_refused_not_read_as_the_current_folder(tmp_path, monkeypatch):
     from arm_reach.training.evaluate import evaluate_agent
     monkeypatch.chdir(tmp_path)  # a finished run here would be read, were '' this folder
-    (tmp_path / "agent.pt").write_bytes(path.read_bytes())
+    from arm_reach.resources import data_dir
+    shipped = data_dir("agents") / "arm_2dof_simplification.pt"
+    (tmp_path / "agent.pt").write_bytes(shipped.read_bytes())
     with pytest.raises(ValueError, match="'': an empty name; give a run directory"):
         evaluate_agent("", out=tmp_path / "e.json")
     assert not (tmp_path / "e.json").exists()

@@ -349,6 +349,8 @@ def train(config: Config, run_dir: Path, resume: bool = False,
         if f is not None and not callable(f):  # said before the run's folder is begun
             raise TypeError(f"{name}: a function or None, got {type(f).__name__} {f!r}")
     config, run_dir = checked_config(config), user_path(run_dir, "run_dir")
+    if not resume:
+        check_new_name(run_dir, config)  # before the update is built or checked
     if resume and (run_dir / "agent.pt").exists() and _finished(run_dir, config):
         return run_dir  # nothing to build: a C compiler or memory it needs is not asked
     if resume:
@@ -401,8 +403,12 @@ def _finished(run_dir: Path, config: Config) -> bool:
     if not (run_dir / "agent.pt").exists():
         return False
     # a damaged final agent is not a finished run, nor one of another run (a config.yaml
-    # copied in from a run of another arm)
-    check_agent_of_run(run_dir / "agent.pt", load_agent(run_dir / "agent.pt")[1])
+    # copied in from a run of another arm); nothing is trained, so an MJCF file moved since
+    # (config.yaml edited to name where it is) may differ
+    agent_config = load_agent(run_dir / "agent.pt")[1]
+    moved = {"env.arm"} if all(a.endswith(".xml") for a in (agent_config.env.arm,
+                                                            config.env.arm)) else set()
+    check_agent_of_run(run_dir / "agent.pt", agent_config, frozenset(moved))
     log.info("%s is finished; nothing to resume", run_dir)
     return True
 

@@ -4,6 +4,7 @@ without torch or MuJoCo)."""
 
 from __future__ import annotations
 
+import os
 import re
 import typing
 from pathlib import Path
@@ -19,7 +20,7 @@ from arm_reach.config import (
 )
 from arm_reach.io import RUN_FILES, runs_in
 
-CONDITIONS = typing.get_args(typing.get_type_hints(CurriculumConfig)["condition"])
+CONDITIONS = tuple(sorted(typing.get_args(typing.get_type_hints(CurriculumConfig)["condition"])))
 # a comparison's members: CONDITION_seedN, for compare's two conditions (not any *_seedN: a
 # folder of train's outputs, such as jaco_baseline_seed0, is not a comparison)
 MEMBER_NAME = re.compile(rf"^(?P<condition>{'|'.join(CONDITIONS)})_seed(?P<seed>\d+)$")
@@ -45,14 +46,19 @@ def check_new_name(run_dir: Path, config: Config) -> None:
     """Refuse a new run whose folder is named as a comparison's member (CONDITION_seedN) of
     another condition or seed than its config: report, compare and export would refuse it
     after the training (`check_name`), so it is said before."""
-    m = MEMBER_NAME.match(Path(run_dir).resolve().name)
     c, seed = config.curriculum.condition, config.seed
-    if m and (m["condition"], m["seed"]) != (c, str(seed)):
+    # the name as given (`.` too) and where a link leads: the report reads a member by its
+    # name in the comparison, which may be either
+    names = (Path(os.path.abspath(run_dir)).name, Path(run_dir).resolve().name)
+    for m in filter(None, map(MEMBER_NAME.match, dict.fromkeys(names))):
+        if (m["condition"], m["seed"]) == (c, str(seed)):
+            continue
         want = [f"--set curriculum.condition={m['condition']}"] * (m["condition"] != c) + [
             f"--seed {int(m['seed'])}"] * (m["seed"] != str(seed))
         fix = (f"give {' and '.join(want)}, or another --out" if str(int(m["seed"])) == m["seed"]
                else "another --out (a member's seed is written without leading zeros)")
-        raise ConfigError(f"--out: {run_dir} is named as a comparison's member of condition "
+        shown = str(run_dir) if Path(str(run_dir)).name == m.string else f"{run_dir} ({m.string})"
+        raise ConfigError(f"--out: {shown} is named as a comparison's member of condition "
                           f"{m['condition']!r} and seed {m['seed']}, but the config is of "
                           f"condition {c!r} and seed {seed}; {fix}")
 
