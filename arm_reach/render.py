@@ -9,7 +9,9 @@ the radius that was scored, red while it is being sought and green once reached.
 from __future__ import annotations
 
 import contextlib
+import numbers
 import os
+import warnings
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -26,7 +28,8 @@ GL_HELP = {
     "egl": "Debian: apt-get install libegl1 libgl1 libegl-mesa0 (Mesa's software EGL works "
            "without a GPU)",
     "osmesa": "Debian: apt-get install libosmesa6",
-    "glfw": "GLFW needs a display; for headless rendering use MUJOCO_GL=egl",
+    "glfw": "GLFW needs a display (DISPLAY is unset, or names none that opens); for headless "
+            "rendering use MUJOCO_GL=egl",
 }
 
 
@@ -57,17 +60,25 @@ def probe_gl() -> None:
     backend = _gl_backend()
     if _disabled(backend):
         raise RenderError("rendering needs OpenGL but MUJOCO_GL is set to "
-                          f"{os.environ.get('MUJOCO_GL')!r}; set MUJOCO_GL=egl (or leave it "
-                          "unset: `arm-reach video` then uses egl)")
-    try:
-        import mujoco
-        ctx = mujoco.GLContext(16, 16)
-        ctx.make_current()
-        ctx.free()
+                          f"{os.environ.get('MUJOCO_GL')!r}; set MUJOCO_GL=egl before arm_reach "
+                          "or mujoco is imported (`arm-reach video` does so when it is unset)")
+    import mujoco
+    if not hasattr(mujoco, "GLContext"):  # MUJOCO_GL set after mujoco was imported without GL
+        raise RenderError(f"MUJOCO_GL is {os.environ.get('MUJOCO_GL')!r} now, but MuJoCo was "
+                          "loaded in this process without OpenGL (MUJOCO_GL=disable, the "
+                          "default of arm_reach's environments); set MUJOCO_GL=egl before "
+                          "arm_reach or mujoco is imported (in a notebook, restart its kernel)")
+    try:  # a frame drawn, not only a context made: GLFW without a display only warns at that
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            model = mujoco.MjModel.from_xml_string("<mujoco/>")
+            with mujoco.Renderer(model, 16, 16) as renderer:
+                renderer.update_scene(mujoco.MjData(model))
+                renderer.render()
     except Exception as e:  # the GL loaders fail in many ways: ImportError, OSError, ...
         raise RenderError(f"no OpenGL context could be made with MUJOCO_GL={backend} "
-                          f"({type(e).__name__}: {e}). {GL_HELP.get(backend, GL_HELP['egl'])}"
-                          ) from None
+                          f"({type(e).__name__}: {first_line(str(e))}). "
+                          f"{GL_HELP.get(backend, GL_HELP['egl'])}") from None
 
 
 MAX_SIZE = 4096
@@ -76,9 +87,17 @@ MAX_SIZE = 4096
 MAX_FRAME_SKIP = 100  # at the 0.01 s control period: one frame a second
 
 
+def check_int(value, flag: str) -> None:
+    """An integer (a numpy one too), or a TypeError naming `flag`: called from Python, a
+    2.5 or a "64" would fail later, inside the renderer or the codec, without a name."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise TypeError(f"{flag}: an integer, got {type(value).__name__} {value!r}")
+
+
 def check_frame_skip(frame_skip: int) -> None:
     """Control steps a frame: 1..MAX_FRAME_SKIP (fewer frames a second than one, and the
     codec writes an empty or broken file)."""
+    check_int(frame_skip, "--frame-skip")
     if not 1 <= frame_skip <= MAX_FRAME_SKIP:
         raise ValueError(f"--frame-skip: must be 1..{MAX_FRAME_SKIP} (control steps a frame; "
                          f"{MAX_FRAME_SKIP} is one frame a second), got {frame_skip}")
@@ -90,6 +109,7 @@ MAX_EPISODES = 100  # a target's, in one video
 def check_episodes(episodes: int) -> None:
     """Episodes a target: 1..MAX_EPISODES (none writes an empty MP4; every episode's poses are
     held until the video is written)."""
+    check_int(episodes, "--episodes")
     if not 1 <= episodes <= MAX_EPISODES:
         raise ValueError(f"--episodes: must be 1..{MAX_EPISODES} a target (every episode's "
                          f"poses are held until the video is written), got {episodes}")
@@ -97,6 +117,7 @@ def check_episodes(episodes: int) -> None:
 
 def check_size(size: int) -> None:
     """A frame size the video codec takes (a multiple of its 16-pixel blocks), or one error."""
+    check_int(size, "--size")
     if size % 16 or size < 16:
         raise ValueError(f"--size: must be a positive multiple of 16, got {size}")
     if size > MAX_SIZE:  # past it, OpenGL's framebuffers and the frames' memory run out
@@ -185,8 +206,11 @@ def _caption(frame: np.ndarray, text: str) -> np.ndarray:
 def check_camera(model, camera: str, flag: str = "--camera") -> None:
     """A camera name the MJCF does not define is refused, naming the ones it does."""
     import mujoco
+    have = [model.camera(i).name for i in range(model.ncam)]
+    if not isinstance(camera, str):  # (mj_name2id given None ends the process)
+        raise TypeError(f"{flag}: a camera's name (a str), got {type(camera).__name__} "
+                        f"{camera!r}; the model has {have}")
     if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera) < 0:
-        have = [model.camera(i).name for i in range(model.ncam)]
         raise ValueError(f"{flag}: no camera {camera!r} in the model; allowed are {have}")
 
 

@@ -64,6 +64,9 @@ def resolve_arm(arm: str | Path) -> Path:
 
 def resolve_agent(source: str | Path) -> Path:
     """RUN_DIR -> RUN_DIR/agent.pt; a file as it is; a name -> the shipped agents/NAME.pt."""
+    if isinstance(source, bytes) or not isinstance(source, str | os.PathLike):
+        raise TypeError(f"source: a run directory, an agent file or a shipped agent's name, "
+                        f"got {type(source).__name__} {source!r}")
     if isinstance(source, str) and not source:  # Path("") is the current folder: not meant
         raise ValueError(f"{source!r}: an empty name; give a run directory, an agent file or "
                          "a shipped agent's name")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numbers
 from pathlib import Path
 
 import numpy as np
@@ -11,6 +12,7 @@ from arm_reach.render import (
     check_camera,
     check_episodes,
     check_frame_skip,
+    check_int,
     check_size,
     render_traces,
     rollout,
@@ -27,7 +29,13 @@ TARGET_SETS = ("train", "test", "all")
 
 def parse_targets(which: str) -> str | int:
     """--targets: 'train', 'test', 'all', or a count >= 1 (its upper bound, the number of
-    targets, is checked with the agent's layout, by `pick_targets`)."""
+    targets, is checked with the agent's layout, by `pick_targets`); from Python, a count may
+    be an int."""
+    if isinstance(which, numbers.Integral) and not isinstance(which, bool):
+        which = str(which)
+    if not isinstance(which, str):
+        raise TypeError(f"--targets: train, test, all or a count, got {type(which).__name__} "
+                        f"{which!r}")
     if not which.strip():
         raise ValueError("--targets: empty; allowed are train, test, all, or a number >= 1")
     if which in TARGET_SETS:
@@ -112,6 +120,7 @@ def curriculum_video(run_dir: Path, story: int, out: Path | None, size: int = 48
     """The episodes recorded during training in story `story`, target growing and shrinking."""
     from arm_reach.env import load_physics
     from arm_reach.training.rundir import load_run_config
+    check_int(story, "--story")
     check_size(size)
     check_frame_skip(frame_skip)
     run_dir = user_path(run_dir, "run_dir")

@@ -155,7 +155,9 @@ def test_curriculum_recording_is_written_during_training(smoke_run):
 @pytest.mark.parametrize("env", [{"MUJOCO_GL": "egl",
                                   "__EGL_VENDOR_LIBRARY_FILENAMES": "/nonexistent.json",
                                   "EGL_PLATFORM": "device"},
-                                 {"MUJOCO_GL": "disable"}])
+                                 {"MUJOCO_GL": "disable"},
+                                 # GLFW with no display makes a "context" with a warning only
+                                 {"MUJOCO_GL": "glfw", "DISPLAY": "", "WAYLAND_DISPLAY": ""}])
 def test_no_opengl_gives_one_message_and_no_file(smoke_run, tmp_path, env):
     mp4 = tmp_path / "none.mp4"
     proc = subprocess.run([sys.executable, "-m", "arm_reach.cli", "video", str(smoke_run),
@@ -275,14 +277,31 @@ def test_default_video_names_follow_the_run_or_the_shipped_agent(smoke_run, tmp_
     ({"episodes": 0}, "--episodes: must be 1..100 a target"),
     ({"size": 100}, "--size: must be a positive multiple of 16, got 100"),
     ({"frame_skip": 0}, "--frame-skip: must be 1..100"),
+    # from Python, values of the wrong type: named, not an error deep in the renderer (or,
+    # for a camera of None, the process ended by MuJoCo)
+    ({"episodes": "1"}, "--episodes: an integer, got str '1'"),
+    ({"size": 64.0}, "--size: an integer, got float 64.0"),
+    ({"frame_skip": 2.5}, "--frame-skip: an integer, got float 2.5"),
+    ({"camera": None}, "--camera: a camera's name (a str), got NoneType None; the model has "
+                       "['top', 'oblique']"),
+    ({"targets": 2.0}, "--targets: train, test, all or a count, got float 2.0"),
 ])
 def test_the_video_api_checks_its_arguments_before_any_rollout(tmp_path, kwargs, needle):
     """Called from Python, not through the command line: the same errors, and no file (an
     MP4 of no episodes was once written, over the shipped video of the default --out)."""
+    import re
+
     from arm_reach.video import rollout_video
-    with pytest.raises(ValueError, match=needle.replace(".", r"\.")):
+    with pytest.raises((TypeError, ValueError), match=re.escape(needle)):
         rollout_video("arm_2dof_simplification", tmp_path / "v.mp4", **kwargs)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_count_of_targets_may_be_an_int_from_python():
+    from arm_reach.video import parse_targets
+    assert parse_targets(3) == parse_targets("3") == 3 and parse_targets(np.int64(2)) == 2
+    with pytest.raises(TypeError, match="--targets: train, test, all or a count, got bool"):
+        parse_targets(True)
 
 
 def test_render_traces_refuses_no_episodes_and_writes_nothing(tmp_path):
