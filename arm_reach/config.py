@@ -461,6 +461,10 @@ RETIRED = {"paper-deep": " (retired: paper itself has its [400, 400] now, and pa
 def resolve_config_path(name: str | Path) -> Path:
     """A path to a YAML file (a leading ~ is the home folder), or the name of a packaged
     config ("paper", "smoke")."""
+    if isinstance(name, str) and not name.strip():  # (Path("") is the current folder)
+        names = sorted(p.stem for p in data_dir("configs").glob("*.yaml"))
+        raise ConfigError(f"config {show(name)}: an empty name; give a YAML file's path or a "
+                          f"packaged config: {names}")
     path = Path(os.path.expanduser(name))
     if path.is_file():
         return path

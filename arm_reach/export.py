@@ -35,7 +35,8 @@ def choose(comparison: Path, condition: str, member: str | None = None) -> tuple
     listed = {r["dir"].name for r in pool}  # a run inside its first story has no rows yet
     unfinished += [f"{d.name} (0 stories)" for d in sorted(Path(comparison).iterdir())
                    if run_name(d.name) and d.name.startswith(f"{condition}_seed")
-                   and d.name not in listed and not (d / "agent.pt").is_file()]
+                   and (d / "config.yaml").is_file()  # (a folder only named as a member
+                   and d.name not in listed and not (d / "agent.pt").is_file()]  # is none)
     if unfinished:
         raise ValueError(f"{comparison}: {', '.join(unfinished)} not finished; the median of "
                          f"the final test success needs every {condition} run finished (or "
@@ -47,7 +48,8 @@ def choose(comparison: Path, condition: str, member: str | None = None) -> tuple
     run = median_run(pool, lengths.pop())
     if run is None:
         raise ValueError(f"{comparison}: no {condition} run has a test success at its last "
-                         "story (evaluation.test was off); give --member NAME")
+                         "story (evaluation.test was off, or evaluation.every was 0); give "
+                         "--member NAME")
     return run, pool
 
 
@@ -96,7 +98,8 @@ def export(comparison: Path, condition: str, out: Path, member: str | None = Non
     metrics = read_json(metrics_file) if metrics_file.exists() else {}  # (a folder: refused)
     final = {r["dir"].name: json_safe(float(r["stories"][-1]["test_success"] or "nan"))
              for r in pool}  # null for a run without test evaluation
-    info = {
+    info = {  # the run's metrics first: the export's own record of where it came from wins
+        **metrics,
         "comparison": str(Path(comparison).absolute()),
         "member": run["dir"].name,
         "chosen": ("named with --member" if member is not None else
@@ -105,7 +108,6 @@ def export(comparison: Path, condition: str, out: Path, member: str | None = Non
         "final_test_success": final,
         "exported": time.strftime("%Y-%m-%d", time.gmtime()),
         "machine": f"{platform.machine()}, {platform.system()}",
-        **metrics,
     }
     text = json.dumps(info, indent=2, allow_nan=False) + "\n"
     atomic_write_files({out: agent_file.read_bytes(),  # replaced last: what is looked up

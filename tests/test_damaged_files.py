@@ -285,6 +285,21 @@ def comparison(runs, seed1, tmp_path):
     return out
 
 
+def test_export_of_the_median_reads_members_not_folders_named_so(comparison, tmp_path, capsys):
+    """A folder only named as a member (a figure put there, no config.yaml) is no unfinished
+    run; a member's metrics.json cannot overwrite the export's record of where it came from."""
+    (comparison / "simplification_seed7").mkdir()
+    (comparison / "simplification_seed7" / "targets.png").write_bytes(b"a figure")
+    metrics = comparison / "simplification_seed0" / "metrics.json"
+    metrics.write_text(json.dumps({**json.loads(metrics.read_text()), "comparison": "evil",
+                                   "member": "evil"}))
+    code, err = run_cli(capsys, "export", comparison, "--condition", "simplification", "--out",
+                        tmp_path / "a.pt")
+    assert code == 0, err
+    info = json.loads((tmp_path / "a.json").read_text())
+    assert info["comparison"] == str(comparison) and info["member"].startswith("simplification")
+
+
 def test_export_checks_every_path_it_writes_before_it_writes_one(comparison, tmp_path, capsys):
     (tmp_path / "x.pt").mkdir()
     (tmp_path / "y.json").mkdir()

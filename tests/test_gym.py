@@ -256,6 +256,12 @@ def test_reset_refuses_options_it_would_ignore(options):
     env.reset(seed=0, options={})
 
 
+def test_an_empty_config_name_is_named_as_such_not_as_the_current_folder():
+    from arm_reach.config import ConfigError
+    with pytest.raises(ConfigError, match="config '': an empty name; give a YAML file's path"):
+        gym.make("ArmReach-v0", config="")
+
+
 def test_a_packaged_arm_without_a_config_takes_its_own():
     """gym.make(..., arm="arm_6dof"): the arm's packaged config (S_min 0.025 m, rings fitted to
     it), not the 2-DoF arm's sizes and targets; a config given names what it names."""
