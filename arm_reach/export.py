@@ -65,20 +65,37 @@ def check_replaceable(out: Path) -> None:
         info = read_json(three[2])
     except (ValueError, FileNotFoundError):
         info = {}
-    if not {"comparison", "member"} <= set(info) and not _is_agent(out):
-        raise ValueError(f"--out: {there[0]} exists and is not part of an exported agent (an "
+    if {"comparison", "member"} <= set(info):
+        return
+    config = _agent_config(out)  # a shipped agent written before exports named their source
+    yaml = out.with_suffix(".yaml")
+    mine = (there[0] if config is None else
+            yaml if yaml.exists() and not _is_config_of(yaml, config) else None)
+    if mine is not None:
+        raise ValueError(f"--out: {mine} exists and is not part of an exported agent (an "
                          f"export writes {', '.join(p.name for p in three)}, and replaces only "
                          "an earlier export); give another --out")
 
 
-def _is_agent(path: Path) -> bool:
-    """An arm-reach agent file (a shipped agent written before exports named their source)."""
+def _agent_config(path: Path):
+    """The config inside an arm-reach agent file, or None if `path` is none."""
     from arm_reach.agents import load_agent
     try:
-        load_agent(path)
+        return load_agent(path)[1]
     except (ValueError, OSError, EOFError):
+        return None
+
+
+def _is_config_of(path: Path, config) -> bool:
+    """Whether a YAML file is the config `config` (as an export writes beside its agent), but
+    for how the run was computed and a story count a resume extended."""
+    from arm_reach.config import differences, read_yaml_file
+    from arm_reach.training.rundir import HOW_RUN, run_config
+    try:
+        changed = differences(run_config(read_yaml_file(path)), config)
+    except (ValueError, TypeError, OSError):
         return False
-    return True
+    return not set(changed) - HOW_RUN - {"story.count"}
 
 
 def export(comparison: Path, condition: str, out: Path, member: str | None = None) -> dict:
