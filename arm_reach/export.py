@@ -92,7 +92,8 @@ def _is_config_of(path: Path, config) -> bool:
     from arm_reach.config import differences, read_yaml_file
     from arm_reach.training.rundir import HOW_RUN, run_config
     try:
-        changed = differences(run_config(read_yaml_file(path)), config)
+        data = read_yaml_file(path)
+        changed = differences(run_config(data), config) if isinstance(data, dict) else {"": 0}
     except (ValueError, TypeError, OSError):
         return False
     return not set(changed) - HOW_RUN - {"story.count"}
