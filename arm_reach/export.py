@@ -93,7 +93,9 @@ def _is_config_of(path: Path, config) -> bool:
     from arm_reach.training.rundir import HOW_RUN, run_config
     try:
         data = read_yaml_file(path)
-        changed = differences(run_config(data), config) if isinstance(data, dict) else {"": 0}
+        if not isinstance(data, dict):  # (text, a list: not a config)
+            return False
+        changed = differences(run_config(data), config)
     except (ValueError, TypeError, OSError):
         return False
     return not set(changed) - HOW_RUN - {"story.count"}
