@@ -22,6 +22,10 @@ def _umask() -> int:
     return mask
 
 
+NAME_MAX = 255  # bytes of a file's name (Linux, macOS)
+TEMPORARY_EXTRA = 16  # what `atomic_path` adds to it: ".", ".", 8 random and a suffix of 4-6
+
+
 @contextlib.contextmanager
 def atomic_path(path: Path, suffix: str = ".tmp") -> Iterator[Path]:
     """A temporary path beside `path` to write to; it replaces `path` only if the block ends
@@ -215,6 +219,11 @@ def check_out(path: Path | str, flag: str, folder: bool = False,
             if not _writable(parent):
                 raise ValueError(f"{flag}: {parent} is not writable")
             break
+    longest = NAME_MAX - TEMPORARY_EXTRA
+    if not folder and len(os.fsencode(path.name)) > longest:  # found only at the write
+        raise ValueError(f"{flag}: the file's name is {len(os.fsencode(path.name))} bytes long; "
+                         f"at most {longest} fit (its temporary name beside it, written first, "
+                         f"adds {TEMPORARY_EXTRA} to the {NAME_MAX} a name may have)")
     if suffix is not None and path.name.lower() == suffix:  # (".pt" is a hidden file's name)
         raise ValueError(f"{flag}: the file's name is only the suffix {path.name!r}; give a "
                          f"name before it, as in agent{suffix}")

@@ -480,6 +480,9 @@ CASES = [  # (argv, exit code, what the message must name)
     # outputs that writing would replace or misname
     (["evaluate", "arm_2dof_simplification", "--out", "{tmp}/e.pt"], 2,
      "--out: the file's name must end in .json, got 'e.pt'"),
+    (["layout", "smoke", "--out", "{tmp}/new/" + "b" * 246 + ".png"], 2,  # found at the write
+     "--out: the file's name is 250 bytes long; at most 239 fit (its temporary name beside it, "
+     "written first, adds 16 to the 255 a name may have)"),
     (["evaluate", "arm_2dof_simplification", "--out", "{tmp}/.json"], 2,
      "--out: the file's name is only the suffix '.json'; give a name before it, as in "
      "agent.json"),
