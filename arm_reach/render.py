@@ -11,6 +11,7 @@ from __future__ import annotations
 import contextlib
 import numbers
 import os
+import sys
 import warnings
 from collections.abc import Iterator
 from pathlib import Path
@@ -58,6 +59,8 @@ def probe_gl() -> None:
     """Make (and drop) a tiny OpenGL context, before anything else loads MuJoCo: a broken GL
     stack then gives one clear `RenderError` instead of a traceback from deep in an import."""
     backend = _gl_backend()
+    if os.environ.get("MUJOCO_GL", backend) != backend and "mujoco" not in sys.modules:
+        os.environ["MUJOCO_GL"] = backend  # MUJOCO_GL=EGL: MuJoCo and dm_control read "egl"
     if _disabled(backend):
         raise RenderError("rendering needs OpenGL but MUJOCO_GL is set to "
                           f"{os.environ.get('MUJOCO_GL')!r}; set MUJOCO_GL=egl before arm_reach "

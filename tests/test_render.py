@@ -297,6 +297,16 @@ def test_the_video_api_checks_its_arguments_before_any_rollout(tmp_path, kwargs,
     assert list(tmp_path.iterdir()) == []
 
 
+@needs_egl
+def test_mujoco_gl_in_capitals_renders_as_in_small_letters():
+    """MuJoCo and dm_control read only "egl": the probe passes the name on as they read it."""
+    code = ("from arm_reach.render import probe_gl; probe_gl(); import os; "
+            "print(os.environ['MUJOCO_GL'])")
+    out = subprocess.run([sys.executable, "-c", code], env={**os.environ, "MUJOCO_GL": "EGL"},
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0 and out.stdout.strip() == "egl", out.stderr[-2000:]
+
+
 def test_a_count_of_targets_may_be_an_int_from_python():
     from arm_reach.video import parse_targets
     assert parse_targets(3) == parse_targets("3") == 3 and parse_targets(np.int64(2)) == 2
