@@ -98,9 +98,6 @@ class ArmReachEnv(gymnasium.Env):
                        "'human', which gymnasium.make builds on it) needs OpenGL "
                        "(MUJOCO_GL=egl); allowed here is None")
             raise ValueError(f"render_mode: {allowed}, got {_show(render_mode)}")
-        if render_mode is not None:  # a frame drawn now: GLFW with no display fails only then
-            from arm_reach.render import probe_gl
-            probe_gl()
         if arm is not None:
             if not isinstance(arm, (str, os.PathLike)):
                 raise TypeError(f"arm: expected an arm name (e.g. 'arm_2dof') or a path to an "

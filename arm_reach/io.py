@@ -23,7 +23,7 @@ def _umask() -> int:
 
 
 NAME_MAX = 255  # bytes of a file's name (Linux, macOS)
-TEMPORARY_EXTRA = 16  # what `atomic_path` adds to it: ".", ".", 8 random and a suffix of 4-6
+TEMPORARY_EXTRA = 14  # what `atomic_path` adds to it: ".", ".", 8 random and its suffix of 4
 
 
 @contextlib.contextmanager
@@ -191,6 +191,10 @@ def check_out(path: Path | str, flag: str, folder: bool = False,
     if not folder and given.endswith(("/", os.sep)):
         raise ValueError(f"{flag}: {given} ends in '/', the name of a folder; give the path "
                          "of a file")
+    for part in path.parts:  # (none so long can exist: a folder to be made, said first)
+        if len(os.fsencode(part)) > NAME_MAX:
+            raise ValueError(f"{flag}: {part[:40]}...: a name of {len(os.fsencode(part))} "
+                             f"bytes; at most {NAME_MAX} fit")
     for p in (path, *path.parents):  # (a link in a parent would fail only at the write)
         if p.is_symlink() and not p.exists():
             raise ValueError(f"{flag}: {p} is a link to {os.readlink(p)}, which does not exist "

@@ -48,7 +48,7 @@ def rollout(env, agent, target: np.ndarray, size: float) -> EpisodeTrace:
 
 
 def _gl_backend() -> str:
-    return os.environ.get("MUJOCO_GL", "").lower() or "glfw"
+    return os.environ.get("MUJOCO_GL", "").strip().lower() or "glfw"
 
 
 def _disabled(backend: str) -> bool:
@@ -60,7 +60,7 @@ def probe_gl() -> None:
     stack then gives one clear `RenderError` instead of a traceback from deep in an import."""
     backend = _gl_backend()
     if os.environ.get("MUJOCO_GL", backend) != backend and "mujoco" not in sys.modules:
-        os.environ["MUJOCO_GL"] = backend  # MUJOCO_GL=EGL: MuJoCo and dm_control read "egl"
+        os.environ["MUJOCO_GL"] = backend  # MUJOCO_GL=EGL: dm_control reads only "egl"
     if _disabled(backend):
         raise RenderError("rendering needs OpenGL but MUJOCO_GL is set to "
                           f"{os.environ.get('MUJOCO_GL')!r}; set MUJOCO_GL=egl before arm_reach "

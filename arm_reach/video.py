@@ -14,6 +14,7 @@ from arm_reach.render import (
     check_frame_skip,
     check_int,
     check_size,
+    probe_gl,
     render_traces,
     rollout,
 )
@@ -99,10 +100,12 @@ def rollout_video(source: str, out: Path | None, targets: str = "8", episodes: i
     env = make_env(config.env.arm, seed=seed, config=config.env)
     check_fits(agent_path, agent, env, config.env.arm)
     check_camera(env.physics.model.ptr, camera)  # before the rollouts
+    picked = pick_targets(train, test, targets)
+    probe_gl()  # OpenGL, too, before the rollouts, not after them
     s_min = config.curriculum.s_min
     traces = []
     with unstable_said():  # an arm's model edited since the run: one error, as train's
-        for kind, target in pick_targets(train, test, targets):
+        for kind, target in picked:
             for k in range(episodes):
                 traces.append(rollout(env, agent, target, s_min))
                 t = traces[-1]

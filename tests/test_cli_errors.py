@@ -481,8 +481,10 @@ CASES = [  # (argv, exit code, what the message must name)
     (["evaluate", "arm_2dof_simplification", "--out", "{tmp}/e.pt"], 2,
      "--out: the file's name must end in .json, got 'e.pt'"),
     (["layout", "smoke", "--out", "{tmp}/new/" + "b" * 246 + ".png"], 2,  # found at the write
-     "--out: the file's name is 250 bytes long; at most 239 fit (its temporary name beside it, "
-     "written first, adds 16 to the 255 a name may have)"),
+     "--out: the file's name is 250 bytes long; at most 241 fit (its temporary name beside it, "
+     "written first, adds 14 to the 255 a name may have)"),
+    (["layout", "smoke", "--out", "{tmp}/" + "d" * 300 + "/t.png"], 2,  # a folder to be made
+     "--out: dddddddddddddddddddddddddddddddddddddddd...: a name of 300 bytes; at most 255 fit"),
     (["evaluate", "arm_2dof_simplification", "--out", "{tmp}/.json"], 2,
      "--out: the file's name is only the suffix '.json'; give a name before it, as in "
      "agent.json"),

@@ -366,7 +366,14 @@ def test_export_replaces_an_earlier_export_but_no_file_of_the_users(comparison, 
     one_line(err, f"--out: {tmp_path / 'copied.yaml'} exists and is not part of an exported")
     assert (tmp_path / "copied.yaml").read_text() == "my notes on it\n"
     # as a shipped agent written before exports named their source: its own config beside it
+    # (and notes of the user's, kept)
     shutil.copy(comparison / "simplification_seed0" / "config.yaml", tmp_path / "copied.yaml")
+    (tmp_path / "copied.json").write_text('{"my": "notes on this agent"}')
+    code, err = run_cli(capsys, *argv, tmp_path / "copied.pt")
+    assert code == 2
+    one_line(err, f"--out: {tmp_path / 'copied.json'} exists and is not part of an exported")
+    assert (tmp_path / "copied.json").read_text() == '{"my": "notes on this agent"}'
+    (tmp_path / "copied.json").unlink()
     assert run_cli(capsys, *argv, tmp_path / "copied.pt")[0] == 0
 
 

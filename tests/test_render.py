@@ -307,6 +307,17 @@ def test_mujoco_gl_in_capitals_renders_as_in_small_letters():
     assert out.returncode == 0 and out.stdout.strip() == "egl", out.stderr[-2000:]
 
 
+def test_the_video_api_asks_for_opengl_before_any_rollout(monkeypatch, tmp_path):
+    """(This suite runs with MUJOCO_GL=disable: no rollout may run before that is said.)"""
+    from arm_reach import video
+    from arm_reach.errors import RenderError
+    monkeypatch.setattr(video, "rollout",
+                        lambda *a, **k: pytest.fail("rolled out before OpenGL was asked for"))
+    with pytest.raises(RenderError, match="rendering needs OpenGL"):
+        video.rollout_video("arm_2dof_simplification", tmp_path / "v.mp4", targets=1, size=16)
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_a_count_of_targets_may_be_an_int_from_python():
     from arm_reach.video import parse_targets
     assert parse_targets(3) == parse_targets("3") == 3 and parse_targets(np.int64(2)) == 2
