@@ -56,8 +56,9 @@ def _disabled(backend: str) -> bool:
 
 
 def probe_gl() -> None:
-    """Make (and drop) a tiny OpenGL context, before anything else loads MuJoCo: a broken GL
-    stack then gives one clear `RenderError` instead of a traceback from deep in an import."""
+    """Draw one 16x16 frame of an empty model, before anything else loads MuJoCo where it can:
+    a broken GL stack then gives one clear `RenderError`, not a traceback from deep in an
+    import or after the rollouts."""
     backend = _gl_backend()
     if os.environ.get("MUJOCO_GL", backend) != backend and "mujoco" not in sys.modules:
         os.environ["MUJOCO_GL"] = backend  # MUJOCO_GL=EGL: dm_control reads only "egl"
@@ -80,7 +81,7 @@ def probe_gl() -> None:
                 renderer.render()
     except Exception as e:  # the GL loaders fail in many ways: ImportError, OSError, ...
         raise RenderError(f"no OpenGL context could be made with MUJOCO_GL={backend} "
-                          f"({type(e).__name__}: {first_line(str(e))}). "
+                          f"({type(e).__name__}: {first_line(e)}). "
                           f"{GL_HELP.get(backend, GL_HELP['egl'])}") from None
 
 
