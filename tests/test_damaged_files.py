@@ -795,6 +795,7 @@ def test_an_agent_whose_mjcf_was_moved_is_opened_with_arm_and_the_same_model_onl
     from arm_reach import render, video
     drawn = []  # no OpenGL here: the rollouts run, their drawing is left out
     monkeypatch.setattr(render, "probe_gl", lambda: None)
+    monkeypatch.setattr(video, "probe_gl", lambda: None)  # (before the rollouts, too)
     monkeypatch.setattr(render, "check_ffmpeg", lambda: "ffmpeg")
     monkeypatch.setattr(video, "render_traces",
                         lambda physics, traces, path, **kw: drawn.append(traces) or 1)
