@@ -358,21 +358,19 @@ def test_export_replaces_an_earlier_export_but_no_file_of_the_users(comparison, 
     assert (tmp_path / "new.pt").read_bytes() == (
         comparison / "simplification_seed1" / "agent.pt").read_bytes()
     assert json.loads((tmp_path / "new.json").read_text())["member"] == "simplification_seed1"
-    # an agent file of the user's, with a YAML of the user's beside it: the YAML is kept
+    # an agent file of the user's with notes of the user's beside it, a YAML that is not its
+    # config or a JSON that is no export's: kept; with its own config alone (as a shipped
+    # agent written before exports named their source), replaced
     shutil.copy(comparison / "simplification_seed0" / "agent.pt", tmp_path / "copied.pt")
-    (tmp_path / "copied.yaml").write_text("my notes on it\n")
-    code, err = run_cli(capsys, *argv, tmp_path / "copied.pt")
-    assert code == 2
-    one_line(err, f"--out: {tmp_path / 'copied.yaml'} exists and is not part of an exported")
-    assert (tmp_path / "copied.yaml").read_text() == "my notes on it\n"
-    # as a shipped agent written before exports named their source: its own config beside it
-    # (and notes of the user's, kept)
-    shutil.copy(comparison / "simplification_seed0" / "config.yaml", tmp_path / "copied.yaml")
-    (tmp_path / "copied.json").write_text('{"my": "notes on this agent"}')
-    code, err = run_cli(capsys, *argv, tmp_path / "copied.pt")
-    assert code == 2
-    one_line(err, f"--out: {tmp_path / 'copied.json'} exists and is not part of an exported")
-    assert (tmp_path / "copied.json").read_text() == '{"my": "notes on this agent"}'
+    for notes, text in (("copied.yaml", "my notes on it\n"), ("copied.json", '{"my": "notes"}')):
+        if notes == "copied.json":
+            shutil.copy(comparison / "simplification_seed0" / "config.yaml",
+                        tmp_path / "copied.yaml")
+        (tmp_path / notes).write_text(text)
+        code, err = run_cli(capsys, *argv, tmp_path / "copied.pt")
+        assert code == 2
+        one_line(err, f"--out: {tmp_path / notes} exists and is not part of an exported")
+        assert (tmp_path / notes).read_text() == text
     (tmp_path / "copied.json").unlink()
     assert run_cli(capsys, *argv, tmp_path / "copied.pt")[0] == 0
 
