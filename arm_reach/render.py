@@ -214,6 +214,9 @@ def check_camera(model, camera: str, flag: str = "--camera") -> None:
     if not isinstance(camera, str):  # (mj_name2id given None ends the process)
         raise TypeError(f"{flag}: a camera's name (a str), got {type(camera).__name__} "
                         f"{camera!r}; the model has {have}")
+    if not have:
+        raise ValueError(f"{flag}: the model defines no camera to render from; add a named "
+                         "<camera> to the MJCF (docs/ASSETS.md: 'top' and 'oblique')")
     if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera) < 0:
         raise ValueError(f"{flag}: no camera {camera!r} in the model; allowed are {have}")
 

@@ -318,6 +318,15 @@ def test_the_video_api_asks_for_opengl_before_any_rollout(monkeypatch, tmp_path)
     assert list(tmp_path.iterdir()) == []
 
 
+def test_a_model_without_a_camera_is_said_to_have_none():
+    import mujoco
+
+    from arm_reach.render import check_camera
+    with pytest.raises(ValueError, match="--camera: the model defines no camera to render "
+                                         "from; add a named <camera> to the MJCF"):
+        check_camera(mujoco.MjModel.from_xml_string("<mujoco/>"), "top")
+
+
 def test_a_count_of_targets_may_be_an_int_from_python():
     from arm_reach.video import parse_targets
     assert parse_targets(3) == parse_targets("3") == 3 and parse_targets(np.int64(2)) == 2
