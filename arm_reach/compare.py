@@ -10,7 +10,6 @@ import contextlib
 import dataclasses
 import logging
 import multiprocessing as mp
-import numbers
 import operator
 import os
 import time
@@ -30,7 +29,7 @@ from arm_reach.config import (
     sets_key,
 )
 from arm_reach.errors import TrainingDiverged, WorkerLost
-from arm_reach.io import drop_unbegun, is_run_dir, user_path
+from arm_reach.io import check_int, drop_unbegun, is_run_dir, user_path
 from arm_reach.training.rundir import CONDITIONS, check_name, run_name
 
 log = logging.getLogger(__name__)
@@ -67,9 +66,8 @@ def members(config_source: str | Path, seeds: int, conditions: list[str],
     """One member per condition and seed first_seed..first_seed+seeds-1; configs are checked
     before any work."""
     overrides = override_list(overrides)
-    for name, value in (("seeds", seeds), ("first_seed", first_seed)):
-        if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-            raise TypeError(f"{name}: an integer, got {type(value).__name__} {value!r}")
+    check_int(seeds, "seeds")
+    check_int(first_seed, "first_seed")
     if isinstance(conditions, str):
         raise TypeError(f"conditions: a list of conditions, got the string {conditions!r}")
     bad = [c for c in conditions if c not in CONDITIONS]

@@ -67,11 +67,17 @@ def check_replaceable(out: Path) -> None:
         info = {}
     if {"comparison", "member"} <= set(info):
         return
-    config = _agent_config(out)  # a shipped agent written before exports named their source,
-    yaml, notes = three[1], three[2]  # with its own config and its metrics beside it
-    mine = (there[0] if config is None else
-            yaml if yaml.exists() and not _is_config_of(yaml, config) else
-            notes if notes.exists() and not {"stories", "cum_steps"} <= set(info) else None)
+    # else only a shipped agent written before exports named their source, with its own
+    # config and its metrics beside it
+    config = _agent_config(out)
+    yaml, notes = three[1], three[2]
+    mine = None
+    if config is None:
+        mine = there[0]
+    elif yaml.exists() and not _is_config_of(yaml, config):
+        mine = yaml
+    elif notes.exists() and not {"stories", "cum_steps"} <= set(info):
+        mine = notes
     if mine is not None:
         raise ValueError(f"--out: {mine} exists and is not part of an exported agent (an "
                          f"export writes {', '.join(p.name for p in three)}, and replaces only "

@@ -7,6 +7,7 @@ import csv
 import errno
 import io
 import math
+import numbers
 import os
 import re
 import tempfile
@@ -177,6 +178,13 @@ def user_path(path: Path | str, name: str) -> Path:
         raise TypeError(f"{name}: a path (a str or a pathlib.Path), got "
                         f"{type(path).__name__} {path!r}")
     return Path(os.path.expanduser(path))
+
+
+def check_int(value, name: str) -> None:
+    """An integer (a numpy one too), or a TypeError naming `name`: from Python, a 2.5 or a
+    "64" would fail later, deep in the work, without a name."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise TypeError(f"{name}: an integer, got {type(value).__name__} {value!r}")
 
 
 def check_out(path: Path | str, flag: str, folder: bool = False,

@@ -9,7 +9,7 @@ the radius that was scored, red while it is being sought and green once reached.
 from __future__ import annotations
 
 import contextlib
-import numbers
+import functools
 import os
 import sys
 import warnings
@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from arm_reach.errors import RenderError, first_line
-from arm_reach.io import atomic_path
+from arm_reach.io import atomic_path, check_int
 from arm_reach.training.recording import EpisodeTrace
 
 SEEKING = np.array([0.9, 0.1, 0.1, 0.55], np.float32)
@@ -55,6 +55,7 @@ def _disabled(backend: str) -> bool:
     return backend in ("disable", "disabled", "off", "false", "0")
 
 
+@functools.cache  # (a success once is one for the process: a video asks two or three times)
 def probe_gl() -> None:
     """Draw one 16x16 frame of an empty model, before anything else loads MuJoCo where it can:
     a broken GL stack then gives one clear `RenderError`, not a traceback from deep in an
@@ -89,13 +90,6 @@ MAX_SIZE = 4096
 
 
 MAX_FRAME_SKIP = 100  # at the 0.01 s control period: one frame a second
-
-
-def check_int(value, flag: str) -> None:
-    """An integer (a numpy one too), or a TypeError naming `flag`: called from Python, a
-    2.5 or a "64" would fail later, inside the renderer or the codec, without a name."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise TypeError(f"{flag}: an integer, got {type(value).__name__} {value!r}")
 
 
 def check_frame_skip(frame_skip: int) -> None:

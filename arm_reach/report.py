@@ -16,8 +16,7 @@ import numpy as np
 from arm_reach.io import EPISODE_COLUMNS as RUN_EPISODES
 from arm_reach.io import STORY_COLUMNS as RUN_STORIES
 from arm_reach.io import atomic_write_text, check_out, is_run_dir, read_csv, user_path
-from arm_reach.training.rundir import MEMBER_NAME as _NAME
-from arm_reach.training.rundir import check_name, run_name
+from arm_reach.training.rundir import MEMBER_NAME, check_name, run_name
 
 FIGURES = ("figure4_target_size.png", "figure5_train_success.png", "figure6_test_success.png",
            "figure7_cum_steps.png", "figure8_reliability.png", "figure9_solved.png")
@@ -74,7 +73,7 @@ def load_runs(out: Path) -> dict[str, list[dict]]:
     """condition -> [{"seed", "dir", "stories", "episodes", "done"}] for each run in out/."""
     runs: dict[str, list[dict]] = defaultdict(list)
     for d in sorted(comparison_dir(out).iterdir()):
-        m = _NAME.match(d.name)
+        m = MEMBER_NAME.match(d.name)
         if not m:
             continue
         # stories.csv is written at a story's end before checkpoint.pt and agent.pt: only a

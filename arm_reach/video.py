@@ -7,12 +7,11 @@ from pathlib import Path
 
 import numpy as np
 
-from arm_reach.io import check_out, user_path
+from arm_reach.io import check_int, check_out, user_path
 from arm_reach.render import (
     check_camera,
     check_episodes,
     check_frame_skip,
-    check_int,
     check_size,
     probe_gl,
     render_traces,

@@ -406,9 +406,9 @@ def _finished(run_dir: Path, config: Config) -> bool:
     # copied in from a run of another arm); nothing is trained, so an MJCF file moved since
     # (config.yaml edited to name where it is) may differ
     agent_config = load_agent(run_dir / "agent.pt")[1]
-    moved = {"env.arm"} if all(a.endswith(".xml") for a in (agent_config.env.arm,
-                                                            config.env.arm)) else set()
-    check_agent_of_run(run_dir / "agent.pt", agent_config, frozenset(moved))
+    moved = agent_config.env.arm.endswith(".xml") and config.env.arm.endswith(".xml")
+    check_agent_of_run(run_dir / "agent.pt", agent_config,
+                       frozenset({"env.arm"}) if moved else frozenset())
     log.info("%s is finished; nothing to resume", run_dir)
     return True
 
